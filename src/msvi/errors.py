@@ -1,0 +1,39 @@
+"""Errors raised by msvi."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["NewtonError", "SingularJacobianError"]
+
+
+class NewtonError(RuntimeError):
+    """A nonlinear solve did not converge.
+
+    Attributes:
+        node: the grid node ``(j, a)`` of the equation that failed.
+        residual: its relative residual when the solve stopped.
+        iterations: the Newton iterations spent.
+        phi: what was computed before the failure, never discarded: for a time march the
+            levels ``phi[:j+1]``, for a space march the slices ``phi[:, :a+1]``, for a global
+            solve the last Newton iterate.
+    """
+
+    def __init__(self, message: str, *, node: tuple[int, int], residual: float,
+                 iterations: int, phi: np.ndarray):
+        super().__init__(message)
+        self.node = node
+        self.residual = residual
+        self.iterations = iterations
+        self.phi = phi
+
+
+class SingularJacobianError(NewtonError):
+    """The Jacobian of a global spacetime solve is singular or numerically so.
+
+    ``condition`` is the estimated 1-norm condition number (``inf`` when exactly singular).
+    """
+
+    def __init__(self, message: str, *, condition: float, **kwargs):
+        super().__init__(message, **kwargs)
+        self.condition = condition

@@ -1,0 +1,233 @@
+"""The evolution march of the triangle scheme, written once in the time-stepping frame.
+
+At step ``j`` the levels ``φ^{j-1}, φ^j`` are known and the DCEL (3.4) at the nodes
+``(j, a)`` is solved for ``u_a = φ_a^{j+1}``:
+
+    E_a = D_1 L_a^j(φ_a^j, u_a, φ_{a+1}^j) + D_2 L_a^{j-1} + D_3 L_{a-1}^j(φ_{a-1}^j, u_{a-1}, φ_a^j) = 0.
+
+``u_a`` enters the first term only, ``u_{a-1}`` the last, through ``∂²L_d/∂y1∂y2``. For a split
+density (``L_d = K(y0,y1) + P(y0,y2)``) that derivative vanishes, every node is an independent
+local solve and all of them are done at once; otherwise the nodes are solved in the order
+``a = 0, 1, ..., A-1`` (the system is lower bidiagonal).
+
+Sides (see :mod:`msvi.solvers.boundary`):
+
+* ``a = 0`` prescribed: ``u_0`` is the given value. Natural: (3.5) ``D_1 L_0^j + D_2 L_0^{j-1} = 0``,
+  which is ``E_0`` without its last term.
+* ``a = A`` prescribed: ``φ_A^{j+1}`` is the given value. Natural: (3.5) ``D_3 L_{A-1}^j = 0``
+  involves ``φ_{A-1}^j, u_{A-1}, φ_A^j`` and no value at level ``j+1``: it determines
+  ``φ_A^j``. So step ``j`` solves ``E_{A-1} = 0`` and ``D_3 L_{A-1}^j = 0`` together for
+  ``(u_{A-1}, φ_A^j)``; the supplied ``φ_A^1`` is only a first guess, and ``φ_A^N``, which
+  lies in no triangle and enters no equation, completes the parallelogram
+  ``φ_A^N = φ_{A-1}^N + φ_A^{N-1} - φ_{A-1}^{N-1}`` (a formula symmetric in ``t`` and ``s``).
+
+Space stepping is this march applied to the transposed problem
+(:meth:`msvi.lagrangian.DiscreteLagrangian.transposed`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import NewtonError
+from ..grid import TRIANGLE, Grid
+from ..lagrangian import DiscreteLagrangian
+from .boundary import Natural, Prescribed, prescribed_values
+from .newton import newton
+
+__all__ = ["MarchResult", "march"]
+
+
+class MarchResult(NamedTuple):
+    phi: np.ndarray         # (n+1, A+1, m) in the march frame
+    residual: np.ndarray    # (n-1,) largest relative residual of the equations of each step
+    iterations: np.ndarray  # (n-1,) most Newton iterations at a node, per step
+
+
+@dataclasses.dataclass(frozen=True)
+class _Plan:
+    """Static description of one march, the key of its compiled step."""
+
+    lagrangian: DiscreteLagrangian
+    grid: Grid
+    left_natural: bool
+    right_natural: bool
+    rtol: float
+    max_iter: int
+
+
+def _node_partials(plan: _Plan):
+    f = plan.lagrangian.flat()
+    dt, ds = plan.grid.dt, plan.grid.ds
+    grads = [jax.grad(f, argnums=k) for k in range(3)]
+
+    def D(k):
+        return lambda y0, y1, y2, j, a: grads[k](y0, y1, y2, dt, ds, j, a)
+
+    return D(0), D(1), D(2)
+
+
+def _inf(x):
+    return jnp.max(jnp.abs(x))
+
+
+def _step(plan: _Plan, prev, cur, j, left_vals, right_vals):
+    """One step of the march: ``(φ^{j-1}, φ^j) -> (φ_A^j corrected, φ^{j+1})`` and diagnostics."""
+    D1, D2, D3 = _node_partials(plan)
+    A = plan.grid.A
+    rtol, max_iter = plan.rtol, plan.max_iter
+    a_idx = jnp.arange(A)
+    guess = 2.0 * cur - prev
+
+    # D_2 L_a^{j-1} for a = 0..A-1: all of its arguments are known.
+    d2 = jax.vmap(D2, in_axes=(0, 0, 0, None, 0))(prev[:-1], cur[:-1], prev[1:], j - 1, a_idx)
+
+    def term3(a, u_before):
+        """D_3 L_{a-1}^j(φ_{a-1}^j, u_{a-1}, φ_a^j), zero at a = 0."""
+        d3 = D3(cur[a - 1], u_before, cur[a], j, a - 1)
+        return jnp.where(a >= 1, d3, 0.0)
+
+    def node_equation(a, u_before, y2):
+        """``u -> (E_a, scale)`` at node (j, a), with φ_{a+1}^j = y2."""
+        t3 = term3(a, u_before)
+
+        def eq(u):
+            t1 = D1(cur[a], u, y2, j, a)
+            return t1 + d2[a] + t3, jnp.max(jnp.abs(t1) + jnp.abs(d2[a]) + jnp.abs(t3))
+
+        return eq
+
+    left_fixed = not plan.left_natural
+    u0_value = left_vals[j + 1]
+
+    # -- nodes a = 0..A-2 ----------------------------------------------------------------
+    bulk = jnp.arange(A - 1)
+    if plan.lagrangian.split:
+        def solve_node(a):
+            # split: D_3 does not depend on u_{a-1}; pass the level-j value.
+            res = newton(node_equation(a, cur[jnp.maximum(a - 1, 0)], cur[a + 1]),
+                         guess[a], rtol, max_iter)
+            return res
+
+        res = jax.vmap(solve_node)(bulk)
+        u_bulk, ok_bulk, rel_bulk, it_bulk = res
+    else:
+        def scan_node(u_before, a):
+            res = newton(node_equation(a, u_before, cur[a + 1]), guess[a], rtol, max_iter)
+            z = res.z
+            if left_fixed:
+                z = jnp.where(a == 0, u0_value, z)
+            return z, res
+
+        _, res = jax.lax.scan(scan_node, u0_value if left_fixed else guess[0], bulk)
+        u_bulk, ok_bulk, rel_bulk, it_bulk = res
+    if left_fixed:
+        u_bulk = u_bulk.at[0].set(u0_value)
+        ok_bulk = ok_bulk.at[0].set(True)
+        rel_bulk = rel_bulk.at[0].set(0.0)
+
+    # -- node a = A-1, with φ_A^j when a = A is natural -----------------------------------
+    last = A - 1
+    u_before = u_bulk[last - 1]
+    if plan.right_natural:
+        m = cur.shape[-1]
+
+        def tail(z):
+            u, v = z[:m], z[m:]
+            e, s = node_equation(last, u_before, v)(u)
+            rbc = D3(cur[last], u, v, j, last)
+            return jnp.concatenate([e, rbc]), s
+
+        res = newton(tail, jnp.concatenate([guess[last], cur[A]]), rtol, max_iter)
+        u_last, v = res.z[:m], res.z[m:]
+        next_right = 2.0 * v - prev[A]
+    else:
+        res = newton(node_equation(last, u_before, cur[A]), guess[last], rtol, max_iter)
+        u_last, v = res.z, cur[A]
+        next_right = right_vals[j + 1]
+
+    nxt = jnp.concatenate([u_bulk, u_last[None], next_right[None]], axis=0)
+    ok = jnp.concatenate([ok_bulk, res.converged[None]])
+    rel = jnp.concatenate([rel_bulk, res.residual[None]])
+    its = jnp.concatenate([it_bulk, res.iterations[None]])
+    bad = jnp.where(ok, -1.0, jnp.where(jnp.isfinite(rel), rel, jnp.inf))
+    worst = jnp.where(jnp.all(ok), jnp.argmax(rel), jnp.argmax(bad))
+    return v, nxt, jnp.all(ok), jnp.max(rel), worst, jnp.max(its)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _run_chunk(plan: _Plan, prev, cur, js, left_vals, right_vals):
+    def body(carry, j):
+        prev, cur = carry
+        v, nxt, ok, rel, worst, its = _step(plan, prev, cur, j, left_vals, right_vals)
+        cur = cur.at[-1].set(v)
+        return (cur, nxt), (v, nxt, ok, rel, worst, its)
+
+    (prev, cur), out = jax.lax.scan(body, (prev, cur), js)
+    return prev, cur, out
+
+
+def march(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left, right, *,
+          rtol: float, max_iter: int, chunk: int, node_of=lambda j, a: (j, a),
+          level_name: str = "level") -> MarchResult:
+    """March the DCEL from ``phi0, phi1`` (shape ``(A+1, m)``) over ``grid.N`` steps.
+
+    ``node_of`` maps march-frame nodes to the caller's frame for error messages. Raises
+    :class:`~msvi.errors.NewtonError` at the first node whose solve fails, keeping the levels
+    computed before it.
+    """
+    if lagrangian.cell is not TRIANGLE:
+        raise NotImplementedError(f"evolution solvers for {lagrangian.cell.name} cells")
+    N, A = grid.N, grid.A
+    m = lagrangian.fiber_size
+    coords = grid.times
+    left_vals = (np.zeros((N + 1, m)) if isinstance(left, Natural)
+                 else prescribed_values(left, coords, lagrangian.fiber_shape, "a=0").reshape(N + 1, m))
+    right_vals = (np.zeros((N + 1, m)) if isinstance(right, Natural)
+                  else prescribed_values(right, coords, lagrangian.fiber_shape, "a=A").reshape(N + 1, m))
+    plan = _Plan(lagrangian, grid, isinstance(left, Natural), isinstance(right, Natural),
+                 float(rtol), int(max_iter))
+
+    phi = np.empty((N + 1, A + 1, m))
+    phi[0], phi[1] = phi0, phi1
+    residual = np.zeros(N - 1)
+    iterations = np.zeros(N - 1, dtype=np.int64)
+    prev, cur = jnp.asarray(phi0), jnp.asarray(phi1)
+    lv, rv = jnp.asarray(left_vals), jnp.asarray(right_vals)
+    steps = N - 1
+    chunk = max(1, min(int(chunk), steps))
+    for start in range(1, N, chunk):
+        js = jnp.arange(start, start + chunk)
+        prev, cur, (v, nxt, ok, rel, worst, its) = _run_chunk(plan, prev, cur, js, lv, rv)
+        count = min(chunk, N - start)
+        v, nxt, ok, rel, worst, its = (np.asarray(x[:count]) for x in (v, nxt, ok, rel, worst, its))
+        failed = np.flatnonzero(~ok)
+        good = count if failed.size == 0 else int(failed[0])
+        # step `start + i` corrects φ_A at its level j and produces level j + 1
+        phi[start + 1 : start + 1 + good] = nxt[:good]
+        phi[start : start + good, -1] = v[:good]
+        residual[start - 1 : start - 1 + good] = rel[:good]
+        iterations[start - 1 : start - 1 + good] = its[:good]
+        if failed.size:
+            j = start + good
+            a = int(worst[good])
+            node = node_of(j, a)
+            raise NewtonError(
+                f"Newton failed at node (j, a) = {node} after {int(its[good])} iterations: "
+                f"relative residual {float(rel[good]):.3e} > rtol = {rtol:g}; "
+                f"{level_name}s 0..{j} are kept in .phi",
+                node=node, residual=float(rel[good]), iterations=int(its[good]),
+                phi=phi[: j + 1].copy(),
+            )
+        if count < chunk:
+            break
+    if isinstance(right, Natural):
+        # φ_A^N lies in no triangle: complete the parallelogram of the last cell.
+        phi[N, -1] = phi[N, -2] + phi[N - 1, -1] - phi[N - 1, -2]
+    return MarchResult(phi, residual, iterations)
