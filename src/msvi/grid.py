@@ -154,7 +154,7 @@ def check_finite(arr: np.ndarray, name: str) -> None:
     bad = ~np.isfinite(arr)
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise ValueError(f"{name} has a non-finite value {arr[index]!r} at index {index}")
+        raise ValueError(f"{name} has a non-finite value {float(arr[index])} at index {index}")
 
 
 def time_slice(phi, j: int):

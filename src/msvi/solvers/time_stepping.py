@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
-
+from ..errors import NewtonError
 from ..grid import Grid
 from ..lagrangian import DiscreteLagrangian
 from ._validate import check_problem, check_slice, check_tolerances
@@ -52,7 +51,12 @@ def time_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
     shape = (grid.A + 1, *F)
     phi0 = check_slice(phi0, shape, "phi0").reshape(grid.A + 1, m)
     phi1 = check_slice(phi1, shape, "phi1").reshape(grid.A + 1, m)
-    result = march(lagrangian, grid, phi0, phi1, as_condition(left, "a=0"),
-                   as_condition(right, "a=A"), rtol=rtol, max_iter=max_iter, chunk=chunk)
+    try:
+        result = march(lagrangian, grid, phi0, phi1, as_condition(left, "a=0"),
+                       as_condition(right, "a=A"), rtol=rtol, max_iter=max_iter, chunk=chunk)
+    except NewtonError as err:
+        kept = err.phi.reshape(-1, grid.A + 1, *F)
+        raise NewtonError(str(err), node=err.node, residual=err.residual,
+                          iterations=err.iterations, phi=kept) from None
     return Solution(result.phi.reshape(*grid.shape, *F), grid, "time stepping",
                     result.residual, result.iterations)
