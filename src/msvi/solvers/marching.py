@@ -39,7 +39,7 @@ from ..errors import NewtonError
 from ..grid import TRIANGLE, Grid
 from ..lagrangian import DiscreteLagrangian
 from .boundary import Natural, Prescribed, prescribed_values
-from .newton import newton
+from .newton import newton, newton_blocks
 
 __all__ = ["MarchResult", "march"]
 
@@ -77,7 +77,7 @@ def _inf(x):
     return jnp.max(jnp.abs(x))
 
 
-def _step(plan: _Plan, prev, cur, j, left_vals, right_vals):
+def _step(plan: _Plan, prev, cur, j, left_vals, right_vals, details: bool = False):
     """One step of the march: ``(φ^{j-1}, φ^j) -> (φ_A^j corrected, φ^{j+1})`` and diagnostics."""
     D1, D2, D3 = _node_partials(plan)
     A = plan.grid.A
@@ -106,17 +106,22 @@ def _step(plan: _Plan, prev, cur, j, left_vals, right_vals):
     left_fixed = not plan.left_natural
     u0_value = left_vals[j + 1]
 
-    # -- nodes a = 0..A-2 ----------------------------------------------------------------
-    bulk = jnp.arange(A - 1)
+    # -- the nodes solved one at a time: a = 0..A-1, or 0..A-2 when a = A is natural --------
+    n_bulk = A - 1 if plan.right_natural else A
+    bulk = jnp.arange(n_bulk)
     if plan.lagrangian.split:
-        def solve_node(a):
-            # split: D_3 does not depend on u_{a-1}; pass the level-j value.
-            res = newton(node_equation(a, cur[jnp.maximum(a - 1, 0)], cur[a + 1]),
-                         guess[a], rtol, max_iter)
-            return res
+        # split: D_3 L_{a-1}^j does not depend on u_{a-1}; evaluate it at the level-j value.
+        at_nodes = jax.vmap(D1, in_axes=(0, 0, 0, None, 0))
+        t3 = jax.vmap(term3)(bulk, cur[jnp.maximum(bulk - 1, 0)])
+        known = d2[:n_bulk] + t3
+        known_scale = jnp.abs(d2[:n_bulk]) + jnp.abs(t3)
 
-        res = jax.vmap(solve_node)(bulk)
-        u_bulk, ok_bulk, rel_bulk, it_bulk = res
+        def bulk_equation(u):
+            t1 = at_nodes(cur[:n_bulk], u, cur[1 : n_bulk + 1], j, bulk)
+            return t1 + known, jnp.max(jnp.abs(t1) + known_scale, axis=1)
+
+        u_bulk, ok_bulk, rel_bulk, it_bulk = newton_blocks(bulk_equation, guess[:n_bulk], rtol,
+                                                           max_iter)
     else:
         def scan_node(u_before, a):
             res = newton(node_equation(a, u_before, cur[a + 1]), guess[a], rtol, max_iter)
@@ -127,47 +132,55 @@ def _step(plan: _Plan, prev, cur, j, left_vals, right_vals):
 
         _, res = jax.lax.scan(scan_node, u0_value if left_fixed else guess[0], bulk)
         u_bulk, ok_bulk, rel_bulk, it_bulk = res
+        it_bulk = jnp.max(it_bulk)
     if left_fixed:
         u_bulk = u_bulk.at[0].set(u0_value)
         ok_bulk = ok_bulk.at[0].set(True)
         rel_bulk = rel_bulk.at[0].set(0.0)
 
-    # -- node a = A-1, with φ_A^j when a = A is natural -----------------------------------
-    last = A - 1
+    if not plan.right_natural:
+        nxt = jnp.concatenate([u_bulk, right_vals[j + 1][None]], axis=0)
+        if details:
+            return ok_bulk, rel_bulk
+        return cur[A], nxt, jnp.all(ok_bulk), jnp.max(rel_bulk), it_bulk
+
+    # -- a = A natural: (u_{A-1}, φ_A^j) from E_{A-1} = 0 and D_3 L_{A-1}^j = 0 together ----
+    last, m = A - 1, cur.shape[-1]
     u_before = u_bulk[last - 1]
-    if plan.right_natural:
-        m = cur.shape[-1]
 
-        def tail(z):
-            u, v = z[:m], z[m:]
-            e, s = node_equation(last, u_before, v)(u)
-            rbc = D3(cur[last], u, v, j, last)
-            return jnp.concatenate([e, rbc]), s
+    def tail(z):
+        u, v = z[:m], z[m:]
+        e, s = node_equation(last, u_before, v)(u)
+        rbc = D3(cur[last], u, v, j, last)
+        return jnp.concatenate([e, rbc]), s
 
-        res = newton(tail, jnp.concatenate([guess[last], cur[A]]), rtol, max_iter)
-        u_last, v = res.z[:m], res.z[m:]
-        next_right = 2.0 * v - prev[A]
-    else:
-        res = newton(node_equation(last, u_before, cur[A]), guess[last], rtol, max_iter)
-        u_last, v = res.z, cur[A]
-        next_right = right_vals[j + 1]
+    res = newton(tail, jnp.concatenate([guess[last], cur[A]]), rtol, max_iter)
+    u_last, v = res.z[:m], res.z[m:]
+    nxt = jnp.concatenate([u_bulk, u_last[None], (2.0 * v - prev[A])[None]], axis=0)
+    if details:
+        return (jnp.concatenate([ok_bulk, res.converged[None]]),
+                jnp.concatenate([rel_bulk, res.residual[None]]))
+    ok = jnp.logical_and(jnp.all(ok_bulk), res.converged)
+    rel = jnp.maximum(jnp.max(rel_bulk), res.residual)
+    return v, nxt, ok, rel, jnp.maximum(it_bulk, res.iterations)
 
-    nxt = jnp.concatenate([u_bulk, u_last[None], next_right[None]], axis=0)
-    ok = jnp.concatenate([ok_bulk, res.converged[None]])
-    rel = jnp.concatenate([rel_bulk, res.residual[None]])
-    its = jnp.concatenate([it_bulk, res.iterations[None]])
+
+@functools.partial(jax.jit, static_argnums=0)
+def _failed_node(plan: _Plan, prev, cur, j, left_vals, right_vals):
+    """The transverse index of the worst failed equation of step ``j`` (recomputed on failure
+    only: a per-step argmax would cost as much as the step)."""
+    ok, rel = _step(plan, prev, cur, j, left_vals, right_vals, details=True)
     bad = jnp.where(ok, -1.0, jnp.where(jnp.isfinite(rel), rel, jnp.inf))
-    worst = jnp.where(jnp.all(ok), jnp.argmax(rel), jnp.argmax(bad))
-    return v, nxt, jnp.all(ok), jnp.max(rel), worst, jnp.max(its)
+    return jnp.argmax(bad)
 
 
 @functools.partial(jax.jit, static_argnums=0)
 def _run_chunk(plan: _Plan, prev, cur, js, left_vals, right_vals):
     def body(carry, j):
         prev, cur = carry
-        v, nxt, ok, rel, worst, its = _step(plan, prev, cur, j, left_vals, right_vals)
+        v, nxt, ok, rel, its = _step(plan, prev, cur, j, left_vals, right_vals)
         cur = cur.at[-1].set(v)
-        return (cur, nxt), (v, nxt, ok, rel, worst, its)
+        return (cur, nxt), (v, nxt, ok, rel, its)
 
     (prev, cur), out = jax.lax.scan(body, (prev, cur), js)
     return prev, cur, out
@@ -204,9 +217,9 @@ def march(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left, right, *
     chunk = max(1, min(int(chunk), steps))
     for start in range(1, N, chunk):
         js = jnp.arange(start, start + chunk)
-        prev, cur, (v, nxt, ok, rel, worst, its) = _run_chunk(plan, prev, cur, js, lv, rv)
+        prev, cur, (v, nxt, ok, rel, its) = _run_chunk(plan, prev, cur, js, lv, rv)
         count = min(chunk, N - start)
-        v, nxt, ok, rel, worst, its = (np.asarray(x[:count]) for x in (v, nxt, ok, rel, worst, its))
+        v, nxt, ok, rel, its = (np.asarray(x[:count]) for x in (v, nxt, ok, rel, its))
         failed = np.flatnonzero(~ok)
         good = count if failed.size == 0 else int(failed[0])
         # step `start + i` corrects φ_A at its level j and produces level j + 1
@@ -216,7 +229,7 @@ def march(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left, right, *
         iterations[start - 1 : start - 1 + good] = its[:good]
         if failed.size:
             j = start + good
-            a = int(worst[good])
+            a = int(_failed_node(plan, jnp.asarray(phi[j - 1]), jnp.asarray(phi[j]), j, lv, rv))
             node = node_of(j, a)
             raise NewtonError(
                 f"Newton failed at node (j, a) = {node} after {int(its[good])} iterations: "

@@ -1,13 +1,16 @@
 """Local Newton solves: one small nonlinear system per grid node, batched with ``vmap``.
 
 A local equation ``E(z) = 0`` comes with the scale ``S(z)`` of its terms (the sum of the
-absolute values of the partial derivatives that cancel in it). A node has converged when
+absolute values of the partial derivatives that cancel in it). An iterate has converged when
 
-    |E|_∞ <= rtol · S + 16 ε |∂E/∂z|_∞ |z|_∞,
+    |E|_∞ <= rtol · S + 4 ε |∂E/∂z|_∞ |z|_∞,
 
 the second term being the residual that rounding ``z`` to float64 already causes (it matters
-where the terms of ``E`` vanish, e.g. a field at rest). The reported *relative residual* is
-``|E|_∞ / (S + 16 ε |∂E/∂z|_∞ |z|_∞ / rtol)``, at most ``rtol`` on convergence.
+where the terms of ``E`` vanish, e.g. a field at rest). The Newton correction computed at the
+converged iterate is still applied, so an equation linear in ``z`` is solved to round-off
+even when the first guess already passes the test. The reported *relative residual* is that
+of the last iterate tested, ``|E|_∞ / (S + 4 ε |∂E/∂z|_∞ |z|_∞ / rtol)``: at most ``rtol`` on
+convergence, and an upper bound for the residual of the returned value.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-__all__ = ["LocalResult", "newton"]
+__all__ = ["BlockResult", "LocalResult", "newton", "newton_blocks"]
 
 _EPS = float(jnp.finfo(jnp.float64).eps)
 
@@ -58,7 +61,7 @@ def newton(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax
         z, it, _, _ = state
         e, s, jac = evaluate(z)
         err = jnp.max(jnp.abs(e))
-        floor = 16.0 * _EPS * jnp.max(jnp.sum(jnp.abs(jac), axis=1)) * jnp.max(jnp.abs(z))
+        floor = 4.0 * _EPS * jnp.max(jnp.sum(jnp.abs(jac), axis=1)) * jnp.max(jnp.abs(z))
         done = err <= rtol * s + floor
         denom = s + floor / rtol
         rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
@@ -66,10 +69,65 @@ def newton(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax
             step = e / jac[:, 0]
         else:
             step = jnp.linalg.solve(jac, e)
-        z_next = jnp.where(done, z, z - step)
+        z_next = jnp.where(done & ~jnp.all(jnp.isfinite(step)), z, z - step)
         return z_next, it + 1, done, rel
 
     init = (z0, jnp.asarray(0), jnp.asarray(False), jnp.asarray(jnp.inf))
     z, it, done, rel = jax.lax.while_loop(cond, body, init)
     done = jnp.logical_and(done, jnp.isfinite(rel))
     return LocalResult(z, done, rel, it)
+
+
+class BlockResult(NamedTuple):
+    z: jax.Array           # (n, m) the last iterate
+    converged: jax.Array   # (n,) bool
+    residual: jax.Array    # (n,) relative residual of each block at its last test
+    iterations: jax.Array  # () residual evaluations (the same for every block)
+
+
+def newton_blocks(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax.Array,
+                  rtol: float, max_iter: int) -> BlockResult:
+    """Newton's method for ``n`` independent local systems solved together.
+
+    ``equation(z)`` maps ``z: (n, m)`` to ``(E: (n, m), S: (n,))`` with ``E[i]`` a function
+    of ``z[i]`` only, so the Jacobian is block diagonal; its ``m x m`` blocks come from ``m``
+    forward-mode products with the basis vectors. The test and the reported residual are
+    those of :func:`newton`, block by block; iteration stops when every block has converged.
+    This is the vectorized form of ``vmap(newton)``: one array program per iteration instead
+    of a batched loop, which is what keeps a split density's march fast.
+    """
+    n, m = z0.shape
+
+    def evaluate(z):
+        e, s = equation(z)
+        if m == 1:
+            jac = jax.jvp(lambda z: equation(z)[0], (z,), (jnp.ones_like(z),))[1][:, :, None]
+        else:
+            basis = jnp.broadcast_to(jnp.eye(m)[:, None, :], (m, n, m))
+            cols = jax.vmap(lambda v: jax.jvp(lambda z: equation(z)[0], (z,), (v,))[1])(basis)
+            jac = jnp.moveaxis(cols, 0, -1)  # (n, m, m): jac[i, :, k] = dE_i/dz_ik
+        return e, s, jac
+
+    def cond(state):
+        _, it, done, _ = state
+        return jnp.logical_and(~jnp.all(done), it < max_iter)
+
+    def body(state):
+        z, it, _, _ = state
+        e, s, jac = evaluate(z)
+        err = jnp.max(jnp.abs(e), axis=1)
+        floor = (4.0 * _EPS * jnp.max(jnp.sum(jnp.abs(jac), axis=2), axis=1)
+                 * jnp.max(jnp.abs(z), axis=1))
+        done = err <= rtol * s + floor
+        denom = s + floor / rtol
+        rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
+        if m == 1:
+            step = e / jac[:, :, 0]
+        else:
+            step = jnp.linalg.solve(jac, e[..., None])[..., 0]
+        keep = done & ~jnp.all(jnp.isfinite(step), axis=1)
+        return jnp.where(keep[:, None], z, z - step), it + 1, done, rel
+
+    init = (z0, jnp.asarray(0), jnp.zeros(n, dtype=bool), jnp.full(n, jnp.inf))
+    z, it, done, rel = jax.lax.while_loop(cond, body, init)
+    return BlockResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it)

@@ -150,7 +150,7 @@ def solve_spacetime(lagrangian: DiscreteLagrangian, grid: Grid, phi, *, fixed="A
         fixed: the boundary class ``"A"``, ``"B"``, ``"C"`` (Prop. 3.1) or a boolean mask
             ``(N+1, A+1)`` of prescribed nodes. Nodes in no cell (for the triangle,
             ``(N, A)``) enter no equation and are always kept as given.
-        rtol: converged when every equation satisfies ``|R| <= rtol S + 16 ε |J| |φ|``, with
+        rtol: converged when every equation satisfies ``|R| <= rtol S + 4 ε |J| |φ|``, with
             ``S`` the sum of the magnitudes of its terms (see :mod:`msvi.solvers.newton`).
         max_iter: most Newton iterations.
         max_condition: the largest acceptable estimated condition number of the Jacobian.
@@ -181,7 +181,7 @@ def solve_spacetime(lagrangian: DiscreteLagrangian, grid: Grid, phi, *, fixed="A
         row_norm = np.asarray(abs(jac).sum(axis=1)).ravel().reshape(-1, m).max(axis=1)
         e = np.abs(r[free]).max(axis=-1)
         scale = s[free].max(axis=-1)
-        floor = 16 * _EPS * row_norm * np.abs(phi).max()
+        floor = 4 * _EPS * row_norm * np.abs(phi).max()
         denom = scale + floor / rtol
         rel = np.where(denom > 0, e / np.where(denom > 0, denom, 1.0), e)
         residuals.append(float(rel.max()))
