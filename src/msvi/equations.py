@@ -30,6 +30,7 @@ from .lagrangian import DiscreteLagrangian, cell_indices, cell_values
 
 __all__ = [
     "action",
+    "densities",
     "partials",
     "assemble",
     "stationarity",
@@ -62,10 +63,14 @@ def _cell_map(lagrangian: DiscreteLagrangian, grid: Grid, fn, phi):
     return jax.vmap(jax.vmap(at))(*values, j, a)
 
 
+def densities(lagrangian: DiscreteLagrangian, grid: Grid, phi) -> jax.Array:
+    """``L_a^j`` at every cell, shape ``(N, A)``."""
+    return _cell_map(lagrangian, grid, lagrangian.flat(), phi)
+
+
 def action(lagrangian: DiscreteLagrangian, grid: Grid, phi) -> jax.Array:
     """The discrete action ``S_d(φ_d) = Σ_{j=0}^{N-1} Σ_{a=0}^{A-1} L_a^j`` (Sec. 3.1.1)."""
-    densities = _cell_map(lagrangian, grid, lagrangian.flat(), phi)
-    return jnp.sum(densities)
+    return jnp.sum(densities(lagrangian, grid, phi))
 
 
 def partials(lagrangian: DiscreteLagrangian, grid: Grid, phi) -> tuple[jax.Array, ...]:

@@ -17,3 +17,6 @@ __all__ = [
     "wave",
     "wave_energy",
 ]
+from .elastic_string import elastic_string, helix  # noqa: E402
+
+__all__ += ["elastic_string", "helix"]

@@ -17,3 +17,6 @@ __all__ = [
     "space_stepping",
     "time_stepping",
 ]
+from .evolution_maps import space_evolution, time_evolution  # noqa: E402
+
+__all__ += ["space_evolution", "time_evolution"]

@@ -41,7 +41,7 @@ from ..lagrangian import DiscreteLagrangian
 from .boundary import Natural, Prescribed, prescribed_values
 from .newton import newton, newton_blocks
 
-__all__ = ["MarchResult", "march"]
+__all__ = ["MarchResult", "flow", "march", "plan_for"]
 
 
 class MarchResult(NamedTuple):
@@ -195,18 +195,9 @@ def march(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left, right, *
     :class:`~msvi.errors.NewtonError` at the first node whose solve fails, keeping the levels
     computed before it.
     """
-    if lagrangian.cell is not TRIANGLE:
-        raise NotImplementedError(f"evolution solvers for {lagrangian.cell.name} cells")
     N, A = grid.N, grid.A
     m = lagrangian.fiber_size
-    coords = grid.times
-    left_vals = (np.zeros((N + 1, m)) if isinstance(left, Natural)
-                 else prescribed_values(left, coords, lagrangian.fiber_shape, "a=0").reshape(N + 1, m))
-    right_vals = (np.zeros((N + 1, m)) if isinstance(right, Natural)
-                  else prescribed_values(right, coords, lagrangian.fiber_shape, "a=A").reshape(N + 1, m))
-    plan = _Plan(lagrangian, grid, isinstance(left, Natural), isinstance(right, Natural),
-                 float(rtol), int(max_iter))
-
+    plan, left_vals, right_vals = plan_for(lagrangian, grid, left, right, rtol, max_iter)
     phi = np.empty((N + 1, A + 1, m))
     phi[0], phi[1] = phi0, phi1
     residual = np.zeros(N - 1)
@@ -244,3 +235,43 @@ def march(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left, right, *
         # φ_A^N lies in no triangle: complete the parallelogram of the last cell.
         phi[N, -1] = phi[N, -2] + phi[N - 1, -1] - phi[N - 1, -2]
     return MarchResult(phi, residual, iterations)
+
+
+def flow(plan: _Plan, phi0, phi1, left_vals, right_vals):
+    """The whole march as one JAX program: ``(φ^0, φ^1) -> φ``, shape ``(N+1, A+1, m)``.
+
+    Differentiable (forward mode through the Newton iterations: the correction applied at the
+    converged iterate makes the tangent that of the implicit function) and jit-able; returns
+    also whether every local solve converged and the largest relative residual.
+    """
+    N = plan.grid.N
+
+    def body(carry, j):
+        prev, cur = carry
+        v, nxt, ok, rel, _ = _step(plan, prev, cur, j, left_vals, right_vals)
+        return (cur.at[-1].set(v), nxt), (v, nxt, ok, rel)
+
+    _, (v, nxt, ok, rel) = jax.lax.scan(body, (phi0, phi1), jnp.arange(1, N))
+    phi = jnp.concatenate([phi0[None], phi1[None], nxt], axis=0)
+    phi = phi.at[1:N, -1].set(v)
+    if plan.right_natural:
+        phi = phi.at[N, -1].set(phi[N, -2] + phi[N - 1, -1] - phi[N - 1, -2])
+    return phi, jnp.all(ok), jnp.max(rel)
+
+
+def plan_for(lagrangian: DiscreteLagrangian, grid: Grid, left, right, rtol: float,
+             max_iter: int):
+    """The static plan of a march and its side values ``(n+1, m)`` (zeros on natural sides)."""
+    if lagrangian.cell is not TRIANGLE:
+        raise NotImplementedError(f"evolution solvers for {lagrangian.cell.name} cells")
+    N, m = grid.N, lagrangian.fiber_size
+    values = []
+    for cond, side in ((left, "a=0"), (right, "a=A")):
+        if isinstance(cond, Natural):
+            values.append(np.zeros((N + 1, m)))
+        else:
+            values.append(prescribed_values(cond, grid.times, lagrangian.fiber_shape,
+                                            side).reshape(N + 1, m))
+    plan = _Plan(lagrangian, grid, isinstance(left, Natural), isinstance(right, Natural),
+                 float(rtol), int(max_iter))
+    return plan, values[0], values[1]
