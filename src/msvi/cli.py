@@ -71,6 +71,87 @@ def main() -> None:
     """Multisymplectic variational integrators."""
 
 
+def _load_problem(model: str):
+    """A built-in model name, or ``package.module:factory`` returning a
+    :class:`~msvi.structure.report.Problem` or a :class:`~msvi.DiscreteLagrangian`."""
+    import importlib
+
+    from .lagrangian import DiscreteLagrangian
+    from .models.catalog import VERIFY_MODELS, default_problem, verify_problem
+    from .structure.report import Problem
+
+    if model in VERIFY_MODELS:
+        return verify_problem(model)
+    if ":" not in model:
+        raise click.UsageError(f"unknown model {model!r}: use one of {', '.join(VERIFY_MODELS)} "
+                               f"or package.module:factory")
+    module_name, _, attr = model.partition(":")
+    try:
+        factory = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise click.UsageError(f"cannot load model {model!r}: {type(exc).__name__}: {exc}") from None
+    try:
+        made = factory()
+    except Exception as exc:
+        raise click.UsageError(f"model factory {model!r} failed: {type(exc).__name__}: {exc}") from None
+    if isinstance(made, DiscreteLagrangian):
+        return default_problem(made, name=model)
+    if isinstance(made, Problem):
+        return made
+    raise click.UsageError(f"model factory {model!r} must return a msvi.DiscreteLagrangian or a "
+                           f"msvi.structure.report.Problem, got {type(made).__name__}")
+
+
+def _switch_direction(problem, direction: str):
+    """March the other way from the first two slices of the problem's own solution."""
+    import dataclasses
+
+    from .solvers import space_stepping, time_stepping
+
+    march = time_stepping if problem.direction == "time" else space_stepping
+    phi = march(problem.lagrangian, problem.grid, problem.phi0, problem.phi1).phi
+    first, second = (phi[:, 0], phi[:, 1]) if direction == "space" else (phi[0], phi[1])
+    return dataclasses.replace(problem, direction=direction, phi0=first, phi1=second)
+
+
+@main.command()
+@click.argument("model")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@click.option("--direction", type=click.Choice(["time", "space"]), default=None,
+              help="March in time (sides a = 0, A) or in space (sides j = 0, N).")
+@click.option("--sides", type=click.Choice(["natural", "prescribed"]), default=None,
+              help="Natural conditions on both sides, or the initial values held fixed there.")
+def verify(model: str, as_json: bool, direction: str | None, sides: str | None) -> None:
+    """Structure report for MODEL: a built-in name or package.module:factory."""
+    import dataclasses
+
+    from .structure.report import verify as run_verify
+
+    problem = _load_problem(model)
+    if direction is not None and direction != problem.direction:
+        problem = _switch_direction(problem, direction)
+    if sides == "prescribed":
+        first = np.asarray(problem.phi0)
+        problem = dataclasses.replace(problem, sides=(first[0], first[-1]))
+    try:
+        checks, run = run_verify(problem)
+    except Exception as exc:
+        click.echo(f"msvi: model {model!r} failed to evaluate: {type(exc).__name__}: {exc}",
+                   err=True)
+        sys.exit(2)
+    if as_json:
+        click.echo(json.dumps({**run, "checks": [dataclasses.asdict(c) for c in checks]},
+                              indent=2))
+        return
+    click.echo(f"structure report: {run['model']} ({run['density']}), {run['direction']} "
+               f"evolution, sides {run['sides'][0]}/{run['sides'][1]}, "
+               f"N={run['grid']['N']}, A={run['grid']['A']}")
+    click.echo(f"{'check':44s} {'equation':14s} {'residual':>10s}  {'theory':34s} verdict")
+    for c in checks:
+        verdict = "ok" if c.holds else ("FAILS" if c.holds is False else "-")
+        click.echo(f"{c.name:44s} {c.equation:14s} {c.residual:10.2e}  {c.predicted:34s} {verdict}")
+
+
 @main.command()
 def scenarios() -> None:
     """List the built-in scenarios."""
