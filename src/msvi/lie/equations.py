@@ -1,0 +1,90 @@
+"""The Lie group DCEL (4.7) and its natural boundary conditions (4.8)-(4.10).
+
+With the trivialized partials of the triangle density (4.3),
+
+    T^1 = g^{-1} D_g l̄ - μ/Δt - λ/Δs,   T^2 = Ad*_{τ(Δt ξ)} μ / Δt,   T^3 = Ad*_{τ(Δs η)} λ / Δs,
+
+(``T^k = g_k^{-1} D_k L_d`` at the vertex ``k`` of the cell), the variation of the action is
+(4.6) ``δS = Σ_{j,a} R_a^j · ζ_a^j`` with ``ζ = g^{-1} δg`` and ``R`` assembled from the
+``T^k`` exactly as in the vector-space case: its interior is minus the Lie group DCEL (4.7),
+its sides the natural conditions (4.8) (``a = 0, A``), (4.9) (``j = 0, N``), and its corners
+(4.10).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from ..equations import assemble
+from ..grid import TRIANGLE, Grid
+from .lagrangian import LieLagrangian
+
+__all__ = ["velocities", "strains", "cell_terms", "trivialized_partials", "stationarity",
+           "stationarity_scale", "check_group_field"]
+
+
+def check_group_field(lagrangian: LieLagrangian, grid: Grid, g, name: str = "g"):
+    n = lagrangian.matrix_size
+    g = jnp.asarray(g, dtype=jnp.float64)
+    if g.shape != (*grid.shape, n, n):
+        raise ValueError(f"{name} must have shape (N+1, A+1, {n}, {n}) = "
+                         f"{(*grid.shape, n, n)}, got {g.shape}")
+    return g
+
+
+def _relative(lagrangian, a, b):
+    group = lagrangian.group
+    return group.compose(group.inverse(a), b)
+
+
+def velocities(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
+    """``ξ_a^j = τ^{-1}((g_a^j)^{-1} g_a^{j+1})/Δt`` (4.2), shape ``(N, A+1, dim)``."""
+    g = check_group_field(lagrangian, grid, g)
+    return lagrangian.retraction.tau_inv(_relative(lagrangian, g[:-1], g[1:])) / grid.dt
+
+
+def strains(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
+    """``η_a^j = τ^{-1}((g_a^j)^{-1} g_{a+1}^j)/Δs`` (4.2), shape ``(N+1, A, dim)``."""
+    g = check_group_field(lagrangian, grid, g)
+    return lagrangian.retraction.tau_inv(_relative(lagrangian, g[:, :-1], g[:, 1:])) / grid.ds
+
+
+def cell_terms(lagrangian: LieLagrangian, grid: Grid, g):
+    """``(g^{-1} D_g l̄, μ, λ, ξ, η)`` at every cell, each ``(N, A, dim)`` (4.6)."""
+    g = check_group_field(lagrangian, grid, g)
+    xi = velocities(lagrangian, grid, g)[:, :-1]
+    eta = strains(lagrangian, grid, g)[:-1]
+    j, a = jnp.meshgrid(jnp.arange(grid.N), jnp.arange(grid.A), indexing="ij")
+
+    def at(gc, x, e, jc, ac):
+        return lagrangian.momenta(gc, x, e, grid.dt, grid.ds, jc, ac)
+
+    d_g, mu, lam = jax.vmap(jax.vmap(at))(g[:-1, :-1], xi, eta, j, a)
+    return d_g, mu, lam, xi, eta
+
+
+def trivialized_partials(lagrangian: LieLagrangian, grid: Grid, g):
+    """``(T^1, T^2, T^3)`` of (4.3) at every cell, each ``(N, A, dim)``: the left-trivialized
+    partial derivatives ``g_k^{-1} D_k L_d`` of the untrivialized density."""
+    group, tau = lagrangian.group, lagrangian.retraction
+    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g)
+    t1 = d_g - mu / grid.dt - lam / grid.ds
+    t2 = group.coAd(tau.tau(grid.dt * xi), mu) / grid.dt
+    t3 = group.coAd(tau.tau(grid.ds * eta), lam) / grid.ds
+    return t1, t2, t3
+
+
+def stationarity(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
+    """The coefficients ``R_a^j`` of ``ζ_a^j`` in (4.6), shape ``(N+1, A+1, dim)``."""
+    return assemble(trivialized_partials(lagrangian, grid, g), TRIANGLE, grid)
+
+
+def stationarity_scale(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
+    """The same sums over the magnitudes of the terms of (4.6), each split into its parts."""
+    group, tau = lagrangian.group, lagrangian.retraction
+    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g)
+    t1 = jnp.abs(d_g) + jnp.abs(mu) / grid.dt + jnp.abs(lam) / grid.ds
+    t2 = jnp.abs(group.coAd(tau.tau(grid.dt * xi), mu)) / grid.dt
+    t3 = jnp.abs(group.coAd(tau.tau(grid.ds * eta), lam)) / grid.ds
+    return assemble((t1, t2, t3), TRIANGLE, grid)

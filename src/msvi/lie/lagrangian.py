@@ -1,0 +1,153 @@
+"""Trivialized discrete Lagrangian densities on a Lie group ``G`` (Sec. 4).
+
+A density on ``G`` is written in the trivialized variables (4.2) of the triangle
+``Δ_a^j = ((j,a), (j+1,a), (j,a+1))``:
+
+    ξ_a^j = τ^{-1}((g_a^j)^{-1} g_a^{j+1}) / Δt,     η_a^j = τ^{-1}((g_a^j)^{-1} g_{a+1}^j) / Δs,
+
+    l̄_d(g, ξ, η, dt, ds)          (or, with ``explicit=True``, ``l̄_d(g, ξ, η, dt, ds, j, a)``),
+
+with ``g: (n, n)`` a group element and ``ξ, η: (dim,)`` Lie algebra coordinates. Then
+``L_d(g_a^j, g_a^{j+1}, g_{a+1}^j) = l̄_d(g_a^j, ξ_a^j, η_a^j)``. The momenta are
+
+    μ = (dτ^{-1}_{Δt ξ})^T D_ξ l̄_d,       λ = (dτ^{-1}_{Δs η})^T D_η l̄_d,
+
+and ``(g^{-1} D_g l̄_d)·ζ = d/dε l̄_d(g (I + ε ζ^), ξ, η)`` is the left-trivialized derivative in
+``g``; all three come from automatic differentiation, the differentials of ``τ`` from the
+retraction's closed forms.
+
+The integrators of :mod:`msvi.lie.marching` need the density to be *split*:
+``∂²l̄_d/∂ξ∂η = 0`` (kinetic part in ``ξ``, strain part in ``η``, each possibly depending on
+``g``), which every model here is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .retractions import Retraction
+
+__all__ = ["LieLagrangian"]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LieLagrangian:
+    """A trivialized discrete density ``l̄_d(g, ξ, η)`` on the group of ``retraction``.
+
+    Args:
+        density: ``density(g, xi, eta, dt, ds)`` (or with ``j, a`` when ``explicit``)
+            returning a scalar; it includes the cell measure ``dt*ds``.
+        retraction: the retraction ``τ`` (e.g. ``Cayley(se3)``) that defines (4.2).
+        explicit: whether the density depends on the cell indices ``(j, a)``.
+        invariant: whether ``l̄_d`` does not depend on ``g`` (the G-invariant, reduced case
+            of (4.19)-(4.20)); then ``D_g l̄_d = 0`` is not evaluated.
+        name: a label.
+    """
+
+    density: Callable
+    retraction: Retraction
+    explicit: bool = False
+    invariant: bool = False
+    name: str = "lie density"
+
+    def __post_init__(self) -> None:
+        if not callable(self.density):
+            raise TypeError(f"density must be callable, got {self.density!r}")
+        if not isinstance(self.retraction, Retraction):
+            raise TypeError(f"retraction must be a msvi.lie.Retraction, got {self.retraction!r}")
+        self._check()
+
+    @property
+    def group(self):
+        return self.retraction.group
+
+    @property
+    def dim(self) -> int:
+        return self.retraction.dim
+
+    @property
+    def matrix_size(self) -> int:
+        return 4 if self.dim == 6 else 3
+
+    def __call__(self, g, xi, eta, dt, ds, j=0, a=0):
+        if self.explicit:
+            return self.density(g, xi, eta, dt, ds, j, a)
+        return self.density(g, xi, eta, dt, ds)
+
+    def _check(self) -> None:
+        n, d = self.matrix_size, self.dim
+        args = (jax.ShapeDtypeStruct((n, n), jnp.float64), jax.ShapeDtypeStruct((d,), jnp.float64),
+                jax.ShapeDtypeStruct((d,), jnp.float64), 0.3, 0.7)
+        try:
+            out = jax.eval_shape(lambda *x: self(*x), *args)
+        except Exception as exc:
+            raise ValueError(f"density {self.name!r} failed to evaluate on (g, xi, eta) of "
+                             f"shapes ({n}, {n}), ({d},), ({d},): {type(exc).__name__}: {exc}") from exc
+        if getattr(out, "shape", None) != ():
+            raise ValueError(f"density {self.name!r} must return a scalar, got shape "
+                             f"{getattr(out, 'shape', type(out).__name__)}")
+        rng = np.random.default_rng(4)
+        mixed = jax.jacfwd(jax.grad(lambda x, e: self(jnp.eye(n), x, e, 0.3, 0.7), argnums=0),
+                           argnums=1)
+        for _ in range(2):
+            block = np.asarray(mixed(jnp.asarray(rng.standard_normal(d)) * 0.1,
+                                     jnp.asarray(rng.standard_normal(d)) * 0.1))
+            if not np.all(block == 0.0):
+                raise ValueError(f"density {self.name!r} is not split: its mixed derivative "
+                                 f"d2l/dxi deta is not zero; the Lie group integrators need "
+                                 f"l(g, xi, eta) = K(g, xi) + P(g, eta)")
+
+    # -- trivialized partials ----------------------------------------------------------------
+
+    def partials(self, g, xi, eta, dt, ds, j=0, a=0):
+        """``(g^{-1} D_g l̄, D_ξ l̄, D_η l̄)`` at one cell, each ``(dim,)``."""
+        group = self.group
+        basis = jnp.eye(self.dim)
+        d_xi, d_eta = jax.grad(lambda x, e: self(g, x, e, dt, ds, j, a), argnums=(0, 1))(xi, eta)
+        if self.invariant:
+            d_g = jnp.zeros(self.dim)
+        else:
+            def along(zeta):
+                return jax.jvp(lambda h: self(h, xi, eta, dt, ds, j, a), (g,),
+                               (g @ group.hat(zeta),))[1]
+
+            d_g = jax.vmap(along)(basis)
+        return d_g, d_xi, d_eta
+
+    def momenta(self, g, xi, eta, dt, ds, j=0, a=0):
+        """``(g^{-1} D_g l̄, μ, λ)`` of (4.6) at one cell."""
+        tau = self.retraction
+        d_g, d_xi, d_eta = self.partials(g, xi, eta, dt, ds, j, a)
+        mu = tau.dtau_inv(dt * xi).T @ d_xi
+        lam = tau.dtau_inv(ds * eta).T @ d_eta
+        return d_g, mu, lam
+
+    def untrivialized(self) -> Callable:
+        """``L_d(g0, g1, g2, dt, ds, j, a) = l̄_d(g0, τ^{-1}(g0^{-1} g1)/dt, τ^{-1}(g0^{-1} g2)/ds)``."""
+        group, tau = self.group, self.retraction
+
+        def L(g0, g1, g2, dt, ds, j=0, a=0):
+            inv = group.inverse(g0)
+            xi = tau.tau_inv(group.compose(inv, g1)) / dt
+            eta = tau.tau_inv(group.compose(inv, g2)) / ds
+            return self(g0, xi, eta, dt, ds, j, a)
+
+        return L
+
+    def transposed(self) -> LieLagrangian:
+        """The density of the space evolution: ``l̄'(g, ξ', η'; dt', ds') = l̄(g, η', ξ'; ds', dt')``
+        (time and space exchanged, as for :meth:`msvi.DiscreteLagrangian.transposed`)."""
+        density, explicit = self.density, self.explicit
+        if explicit:
+            def swapped(g, xi, eta, dt, ds, j, a):
+                return density(g, eta, xi, ds, dt, a, j)
+        else:
+            def swapped(g, xi, eta, dt, ds):
+                return density(g, eta, xi, ds, dt)
+        return LieLagrangian(swapped, self.retraction, explicit=explicit,
+                             invariant=self.invariant, name=f"{self.name} (transposed)")

@@ -1,0 +1,252 @@
+"""Time and space stepping on a Lie group: the march of the Lie group DCEL (4.7).
+
+At step ``j`` the levels ``g^{j-1}, g^j`` are known, with the velocities ``ξ^{j-1}`` and
+momenta ``μ^{j-1}`` that produced ``g^j`` (carried, not recomputed, so that the same ``μ``
+appears in both equations it enters and the momentum balance telescopes). For every node
+``a`` the local equation (4.7) is solved for ``ξ_a^j``:
+
+    (μ(ξ_a^j) - Ad*_{τ(Δt ξ_a^{j-1})} μ_a^{j-1}) / Δt
+        + (λ_a^j - Ad*_{τ(Δs η_{a-1}^j)} λ_{a-1}^j) / Δs - g^{-1} D_g l̄_a^j = 0,
+
+``μ(ξ) = (dτ^{-1}_{Δt ξ})^T D_ξ l̄(g_a^j, ξ, η_a^j)`` (the discrete Legendre transform, a
+``dim x dim`` Newton solve per node, all nodes at once), then ``g_a^{j+1} = g_a^j τ(Δt ξ_a^j)``.
+
+Sides ``a = 0, A``: prescribed group elements, or natural. Natural at ``a = 0`` drops the
+``λ_{a-1}`` term (4.8); natural at ``a = A`` is ``Ad*_{τ(Δs η_{A-1}^j)} λ_{A-1}^j = 0`` (4.8),
+i.e. ``λ_{A-1}^j = 0``: a Legendre solve for ``η_{A-1}^j`` that fixes
+``g_A^j = g_{A-1}^j τ(Δs η_{A-1}^j)`` before the step (the supplied ``g_A^1`` is a first
+guess; ``g_A^N`` keeps the strain of the last segment of level ``N-1``).
+
+Space stepping is the same march for the transposed density
+(:meth:`~msvi.lie.lagrangian.LieLagrangian.transposed`) and the transposed field; its natural
+side ``j = N`` is ``Ad*_{τ(Δt ξ_a^{N-1})} μ_a^{N-1} = 0`` (4.9), and ``j = 0`` drops the
+``μ^{-1}`` term, as in the space-stepping algorithm of Sec. 5.2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import NewtonError
+from ..grid import Grid, check_finite
+from ..solvers.boundary import Natural, Prescribed, as_condition
+from ..solvers.newton import newton_blocks
+from ..solvers.solution import Solution
+from .lagrangian import LieLagrangian
+
+__all__ = ["lie_time_stepping", "lie_space_stepping"]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Plan:
+    lagrangian: LieLagrangian
+    grid: Grid
+    left_natural: bool
+    right_natural: bool
+    rtol: float
+    max_iter: int
+
+
+class _State(NamedTuple):
+    g_prev: jax.Array  # (A+1, n, n)
+    g_cur: jax.Array   # (A+1, n, n)
+    m_prev: jax.Array  # (A, dim): Ad*_{τ(Δt ξ^{j-1})} μ^{j-1}
+
+
+def _at_nodes(plan: _Plan, j):
+    """Vectorized ``(d_g, μ, λ)`` of the cells ``(j, a)``, ``a = 0..len-1``."""
+    lag, grid = plan.lagrangian, plan.grid
+
+    def one(g, xi, eta, a):
+        return lag.momenta(g, xi, eta, grid.dt, grid.ds, j, a)
+
+    return jax.vmap(one)
+
+
+def _initial_state(plan: _Plan, g0, g1) -> _State:
+    lag, grid = plan.lagrangian, plan.grid
+    group, tau = lag.group, lag.retraction
+    A = grid.A
+    xi = tau.tau_inv(group.compose(group.inverse(g0[:-1]), g1[:-1])) / grid.dt
+    eta = tau.tau_inv(group.compose(group.inverse(g0[:-1]), g0[1:])) / grid.ds
+    _, mu, _ = _at_nodes(plan, 0)(g0[:-1], xi, eta, jnp.arange(A))
+    return _State(g0, g1, group.coAd(tau.tau(grid.dt * xi), mu))
+
+
+def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
+    lag, grid = plan.lagrangian, plan.grid
+    group, tau = lag.group, lag.retraction
+    dt, ds, A, d = grid.dt, grid.ds, grid.A, lag.dim
+    rtol, max_iter = plan.rtol, plan.max_iter
+    g = state.g_cur
+    a_idx = jnp.arange(A)
+
+    ok_end, rel_end, it_end = jnp.asarray(True), jnp.asarray(0.0), jnp.asarray(0)
+    if plan.right_natural:
+        # (4.8): λ_{A-1}^j = 0 fixes the strain of the last segment, hence g_A^j.
+        last = g[A - 1]
+        eta0 = tau.tau_inv(group.compose(group.inverse(last), g[A])) / ds
+
+        def end_equation(eta):
+            _, _, lam = lag.momenta(last, jnp.zeros(d), eta[0], dt, ds, j, A - 1)
+            _, _, lam_ref = lag.momenta(last, jnp.zeros(d), jnp.zeros(d), dt, ds, j, A - 1)
+            return lam[None], jnp.max(jnp.abs(lam) + jnp.abs(lam_ref))[None]
+
+        res = newton_blocks(end_equation, eta0[None], rtol, max_iter)
+        g = g.at[A].set(group.compose(last, tau.tau(ds * res.z[0])))
+        ok_end, rel_end, it_end = res.converged[0], res.residual[0], res.iterations
+
+    eta = tau.tau_inv(group.compose(group.inverse(g[:-1]), g[1:])) / ds
+    _, _, lam = _at_nodes(plan, j)(g[:-1], jnp.zeros((A, d)), eta, a_idx)
+    t3 = group.coAd(tau.tau(ds * eta), lam)                       # Ad*_{τ(Δs η_a)} λ_a
+    t3_before = jnp.concatenate([jnp.zeros((1, d)), t3[:-1]])     # the a-1 term
+    known = -state.m_prev / dt + (lam - t3_before) / ds
+    known_scale = (jnp.abs(state.m_prev) / dt + (jnp.abs(lam) + jnp.abs(t3_before)) / ds)
+
+    def equation(xi):
+        d_g, mu, _ = _at_nodes(plan, j)(g[:-1], xi, eta, a_idx)
+        e = mu / dt + known - d_g
+        return e, jnp.max(jnp.abs(mu) / dt + known_scale + jnp.abs(d_g), axis=1)
+
+    xi_guess = tau.tau_inv(group.compose(group.inverse(state.g_prev[:-1]), g[:-1])) / dt
+    if not plan.left_natural:
+        xi_left = tau.tau_inv(group.compose(group.inverse(g[0]), left_vals[j + 1])) / dt
+        xi_guess = xi_guess.at[0].set(xi_left)
+    res = newton_blocks(equation, xi_guess, rtol, max_iter)
+    xi, ok, rel = res.z, res.converged, res.residual
+    if not plan.left_natural:
+        xi = xi.at[0].set(xi_left)
+        ok, rel = ok.at[0].set(True), rel.at[0].set(0.0)
+    _, mu, _ = _at_nodes(plan, j)(g[:-1], xi, eta, a_idx)
+    step = tau.tau(dt * xi)
+    g_next_bulk = group.compose(g[:-1], step)
+    if plan.right_natural:
+        g_next_end = group.compose(g_next_bulk[-1], tau.tau(ds * eta[-1]))
+    else:
+        g_next_end = right_vals[j + 1]
+    g_next = jnp.concatenate([g_next_bulk, g_next_end[None]])
+    new_state = _State(g, g_next, group.coAd(step, mu))
+    ok_all = jnp.logical_and(jnp.all(ok), ok_end)
+    rel_max = jnp.maximum(jnp.max(rel), rel_end)
+    return new_state, g[A], ok_all, rel_max, jnp.maximum(res.iterations, it_end), ok, rel
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
+    def body(state, j):
+        new, corrected, ok, rel, its, _, _ = _step(plan, state, j, left_vals, right_vals)
+        return new, (corrected, new.g_cur, ok, rel, its)
+
+    return jax.lax.scan(body, state, js)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _failed_node(plan: _Plan, state: _State, j, left_vals, right_vals):
+    *_, ok, rel = _step(plan, state, j, left_vals, right_vals)
+    return jnp.argmax(jnp.where(ok, -1.0, jnp.where(jnp.isfinite(rel), rel, jnp.inf)))
+
+
+def _side_values(lag: LieLagrangian, grid: Grid, cond, side: str) -> np.ndarray:
+    n = lag.matrix_size
+    if isinstance(cond, Natural):
+        return np.broadcast_to(np.eye(n), (grid.N + 1, n, n)).copy()
+    values = cond.values
+    if callable(values):
+        arr = np.stack([np.asarray(values(float(t)), dtype=np.float64) for t in grid.times])
+    else:
+        arr = np.asarray(values, dtype=np.float64)
+        if arr.shape == (n, n):
+            arr = np.broadcast_to(arr, (grid.N + 1, n, n))
+    if arr.shape != (grid.N + 1, n, n):
+        raise ValueError(f"prescribed values for side {side} must be a group element ({n}, {n}), "
+                         f"an array ({grid.N + 1}, {n}, {n}) or a function of the marching "
+                         f"coordinate; got shape {arr.shape}")
+    check_finite(arr, f"prescribed values for side {side}")
+    return np.ascontiguousarray(arr)
+
+
+def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
+           node_of, level_name):
+    n = lag.matrix_size
+    for name, x in (("g0", g0), ("g1", g1)):
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (grid.A + 1, n, n):
+            raise ValueError(f"{name} must have shape {(grid.A + 1, n, n)}, got {x.shape}")
+        check_finite(x, name)
+    plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
+                 int(max_iter))
+    lv = jnp.asarray(_side_values(lag, grid, left, "first"))
+    rv = jnp.asarray(_side_values(lag, grid, right, "last"))
+    N = grid.N
+    g = np.empty((N + 1, grid.A + 1, n, n))
+    g[0], g[1] = g0, g1
+    residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
+    state = _initial_state(plan, jnp.asarray(g0, dtype=jnp.float64),
+                           jnp.asarray(g1, dtype=jnp.float64))
+    chunk = max(1, min(int(chunk), N - 1))
+    for start in range(1, N, chunk):
+        begin = state
+        state, (corrected, nxt, ok, rel, its) = _run_chunk(plan, state,
+                                                           jnp.arange(start, start + chunk), lv, rv)
+        count = min(chunk, N - start)
+        corrected, nxt, ok, rel, its = (np.asarray(x[:count]) for x in (corrected, nxt, ok, rel, its))
+        failed = np.flatnonzero(~ok)
+        good = count if failed.size == 0 else int(failed[0])
+        g[start + 1 : start + 1 + good] = nxt[:good]
+        g[start : start + good, -1] = corrected[:good]
+        residual[start - 1 : start - 1 + good] = rel[:good]
+        iterations[start - 1 : start - 1 + good] = its[:good]
+        if failed.size:
+            j = start + good
+            replay = begin
+            for jj in range(start, j):  # the state at the failed step, from the chunk start
+                replay = _step(plan, replay, jj, lv, rv)[0]
+            a = int(_failed_node(plan, replay, j, lv, rv))
+            node = node_of(j, a)
+            raise NewtonError(
+                f"Newton failed at node (j, a) = {node} after {int(its[good])} iterations: "
+                f"relative residual {float(rel[good]):.3e} > rtol = {rtol:g}; "
+                f"{level_name}s 0..{j} are kept in .phi",
+                node=node, residual=float(rel[good]), iterations=int(its[good]),
+                phi=g[: j + 1].copy())
+        if count < chunk:
+            break
+    return g, residual, iterations
+
+
+def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="natural",
+                      right="natural", rtol: float = 1e-12, max_iter: int = 25,
+                      chunk: int = 256) -> Solution:
+    """March (4.7) in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
+
+    ``left``, ``right``: ``"natural"`` for (4.8) or prescribed group elements (constant,
+    ``(N+1, n, n)`` over ``j``, or a function of ``t``). Returns a :class:`~msvi.Solution`
+    whose ``phi`` is the group field ``(N+1, A+1, n, n)``. Raises
+    :class:`~msvi.NewtonError` naming the node and keeping the levels computed.
+    """
+    g, res, its = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
+                         as_condition(right, "a=A"), rtol, max_iter, chunk,
+                         node_of=lambda j, a: (j, a), level_name="level")
+    return Solution(g, grid, "lie time stepping", res, its)
+
+
+def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial="natural",
+                       final="natural", rtol: float = 1e-12, max_iter: int = 25,
+                       chunk: int = 256) -> Solution:
+    """March (4.7) in space from the slices ``g_0 = g[:, 0]``, ``g_1 = g[:, 1]`` (each
+    ``(N+1, n, n)``): the algorithm of Sec. 5.2. ``initial``, ``final``: ``"natural"`` for the
+    zero-momentum conditions (4.9) or prescribed elements over ``a``."""
+    try:
+        g, res, its = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
+                             as_condition(initial, "j=0"), as_condition(final, "j=N"), rtol,
+                             max_iter, chunk, node_of=lambda a, j: (j, a), level_name="slice")
+    except NewtonError as err:
+        raise NewtonError(str(err), node=err.node, residual=err.residual,
+                          iterations=err.iterations, phi=np.swapaxes(err.phi, 0, 1)) from None
+    return Solution(np.swapaxes(g, 0, 1), grid, "lie space stepping", res, its)
