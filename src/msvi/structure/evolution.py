@@ -29,7 +29,6 @@ from collections.abc import Callable
 import jax
 import jax.numpy as jnp
 
-from ..equations import assemble, densities, partials
 from ..grid import TRIANGLE, Grid
 from ..lagrangian import DiscreteLagrangian
 from .cartan import cartan_one_forms, cartan_two_forms
@@ -148,36 +147,51 @@ def symplecticity_defect(values, scale) -> float:
     return float(top / jnp.max(scale)) if float(jnp.max(scale)) > 0 else float(top)
 
 
-def time_momentum_maps(lagrangian: DiscreteLagrangian, grid: Grid, phi, symmetry: Symmetry):
-    """``(J^-_{L_d}, J^+_{L_d}, scale)`` at each level ``j = 0..N-1`` (3.28), each ``(N, r)``.
-
-    ``scale`` is the sum of the magnitudes of the terms of ``J^+``.
-    """
-    J = momentum_maps(lagrangian, grid, phi, symmetry)
+def time_momenta(J):
+    """``(J^-_{L_d}, J^+_{L_d}, scale)`` at each level ``j = 0..N-1`` (3.28) from the cell
+    momentum maps ``J: (3, N, A, r)``; ``scale`` is the sum of the magnitudes of the terms of
+    ``J^+``."""
     return (-jnp.sum(J[0] + J[2], axis=1), jnp.sum(J[1], axis=1),
             jnp.sum(jnp.abs(J[1]), axis=1))
 
 
-def space_momentum_maps(lagrangian: DiscreteLagrangian, grid: Grid, phi, symmetry: Symmetry):
-    """``(J^-_{N_d}, J^+_{N_d}, scale)`` at each slice ``a = 0..A-1`` (3.28), each ``(A, r)``."""
-    J = momentum_maps(lagrangian, grid, phi, symmetry)
+def space_momenta(J):
+    """``(J^-_{N_d}, J^+_{N_d}, scale)`` at each slice ``a = 0..A-1`` (3.28) from ``J``."""
     return (-jnp.sum(J[0] + J[1], axis=0), jnp.sum(J[2], axis=0),
             jnp.sum(jnp.abs(J[2]), axis=0))
 
 
-def space_momentum_change(lagrangian: DiscreteLagrangian, grid: Grid, phi, symmetry: Symmetry,
-                          B: int, C: int):
+def space_change(J, B: int, C: int):
     """The right side of (3.31): ``-Σ_{a=B+1}^{C} [J^1(Δ_a^0) + J^2(Δ_a^{N-1}) + J^3(Δ_{a-1}^0)]``,
     what ``J^+_{N_d}(φ_C, φ_{C+1}) - J^-_{N_d}(φ_B, φ_{B+1})`` equals with zero traction."""
-    J = momentum_maps(lagrangian, grid, phi, symmetry)
     a = jnp.arange(B + 1, C + 1)
     return -jnp.sum(J[0, 0, a] + J[1, -1, a] + J[2, 0, a - 1], axis=0)
 
 
-def time_momentum_change(lagrangian: DiscreteLagrangian, grid: Grid, phi, symmetry: Symmetry,
-                         K: int, L: int):
+def time_change(J, K: int, L: int):
     """The right side of (3.32): ``-Σ_{j=K+1}^{L} [J^1(Δ_0^j) + J^2(Δ_0^{j-1}) + J^3(Δ_{A-1}^j)]``,
     what ``J^+_{L_d}(φ^L, φ^{L+1}) - J^-_{L_d}(φ^K, φ^{K+1})`` equals with zero momentum."""
-    J = momentum_maps(lagrangian, grid, phi, symmetry)
     j = jnp.arange(K + 1, L + 1)
     return -jnp.sum(J[0, j, 0] + J[1, j - 1, 0] + J[2, j, -1], axis=0)
+
+
+def time_momentum_maps(lagrangian: DiscreteLagrangian, grid: Grid, phi, symmetry: Symmetry):
+    """:func:`time_momenta` of the momentum maps of ``symmetry``, each ``(N, r)``."""
+    return time_momenta(momentum_maps(lagrangian, grid, phi, symmetry))
+
+
+def space_momentum_maps(lagrangian: DiscreteLagrangian, grid: Grid, phi, symmetry: Symmetry):
+    """:func:`space_momenta` of the momentum maps of ``symmetry``, each ``(A, r)``."""
+    return space_momenta(momentum_maps(lagrangian, grid, phi, symmetry))
+
+
+def space_momentum_change(lagrangian: DiscreteLagrangian, grid: Grid, phi, symmetry: Symmetry,
+                          B: int, C: int):
+    """(3.31) for ``symmetry``: :func:`space_change` of its momentum maps."""
+    return space_change(momentum_maps(lagrangian, grid, phi, symmetry), B, C)
+
+
+def time_momentum_change(lagrangian: DiscreteLagrangian, grid: Grid, phi, symmetry: Symmetry,
+                         K: int, L: int):
+    """(3.32) for ``symmetry``: :func:`time_change` of its momentum maps."""
+    return time_change(momentum_maps(lagrangian, grid, phi, symmetry), K, L)

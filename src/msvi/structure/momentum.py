@@ -26,7 +26,7 @@ from ..lagrangian import DiscreteLagrangian, cell_values
 from ._regions import boundary_sum, check_region
 
 __all__ = ["Symmetry", "translations", "rotations", "momentum_maps", "local_noether",
-           "noether_rectangle"]
+           "noether_rectangle", "rectangle_sum"]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -87,6 +87,10 @@ def noether_rectangle(lagrangian: DiscreteLagrangian, grid: Grid, phi, symmetry:
     Returns ``(value, scale)``, each ``(r,)``: the quantity and the sum of the magnitudes of
     its terms. Theorem 3.3: ``value = 0`` for a solution of the DCEL and an invariant density.
     """
-    region = check_region(grid, region)
-    J = momentum_maps(lagrangian, grid, phi, symmetry)
-    return boundary_sum(list(J), lagrangian.cell, grid, region)
+    return rectangle_sum(momentum_maps(lagrangian, grid, phi, symmetry), lagrangian.cell, grid,
+                         region)
+
+
+def rectangle_sum(J, cell, grid: Grid, region=None):
+    """(3.15) from cell momentum maps ``J: (n, N, A, r)``: ``(value, scale)``."""
+    return boundary_sum(list(J), cell, grid, check_region(grid, region))
