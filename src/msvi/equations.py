@@ -22,6 +22,8 @@ that ``|R| / scale`` is a relative residual independent of the units of ``L_d``.
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
@@ -45,6 +47,8 @@ __all__ = [
 def _flat(lagrangian: DiscreteLagrangian, grid: Grid, phi) -> jax.Array:
     phi = jnp.asarray(phi, dtype=jnp.float64)
     expected = (*grid.shape, *lagrangian.fiber_shape)
+    if phi.shape == (*grid.shape, lagrangian.fiber_size):
+        return phi
     if phi.shape != expected:
         raise ValueError(f"phi must have shape {expected}, got {phi.shape}")
     return phi.reshape(*grid.shape, lagrangian.fiber_size)
@@ -79,9 +83,14 @@ def partials(lagrangian: DiscreteLagrangian, grid: Grid, phi) -> tuple[jax.Array
     Obtained by reverse-mode automatic differentiation of the density, vectorized over all
     cells; ``D_k`` is the derivative with respect to the value at the cell's vertex ``k``.
     """
+    return _partials(lagrangian, grid, _flat(lagrangian, grid, phi))
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _partials(lagrangian: DiscreteLagrangian, grid: Grid, flat):
     n = lagrangian.cell.n_vertices
     grad = jax.grad(lagrangian.flat(), argnums=tuple(range(n)))
-    ds = _cell_map(lagrangian, grid, grad, phi)
+    ds = _cell_map(lagrangian, grid, grad, flat)
     shape = (grid.N, grid.A, *lagrangian.fiber_shape)
     return tuple(d.reshape(shape) for d in ds)
 

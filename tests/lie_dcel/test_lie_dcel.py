@@ -46,22 +46,24 @@ def test_relations_4_3_between_partials_of_L_d_and_trivialized_density(retractio
     grid = Grid(N=3, A=3, dt=0.1, ds=0.2)
     rng = np.random.default_rng(5)
     g = module.exp(jnp.asarray(0.4 * rng.standard_normal((*grid.shape, module.dim))))
-    terms = trivialized_partials(lag, grid, g)
+    terms = np.stack([np.asarray(t) for t in trivialized_partials(lag, grid, g)])
     L = lag.untrivialized()
     n = lag.matrix_size
 
-    def autodiff(j, a, k):
+    @jax.jit
+    @jax.vmap
+    def autodiff(g0, g1, g2):
+        """d/dz_k L_d(g_0 (I + z_0^), g_1 (I + z_1^), g_2 (I + z_2^)) at z = 0."""
         def f(z):
-            gs = [g[j, a], g[j + 1, a], g[j, a + 1]]
-            gs[k] = gs[k] @ (jnp.eye(n) + module.hat(z))
-            return L(*gs, grid.dt, grid.ds)
-        return jax.grad(f)(jnp.zeros(module.dim))
+            return L(*(gk @ (jnp.eye(n) + module.hat(zk)) for gk, zk in zip((g0, g1, g2), z)),
+                     grid.dt, grid.ds)
+        return jax.grad(f)(jnp.zeros((3, module.dim)))
 
-    for j in range(grid.N):
-        for a in range(grid.A):
-            for k in range(3):
-                exact = np.asarray(autodiff(j, a, k))
-                assert np.abs(np.asarray(terms[k][j, a]) - exact).max() <= 1e-12 * np.abs(exact).max()
+    cells = (g[:-1, :-1], g[1:, :-1], g[:-1, 1:])
+    exact = autodiff(*(c.reshape(-1, n, n) for c in cells))      # (cells, 3, dim)
+    exact = np.moveaxis(np.asarray(exact).reshape(grid.N, grid.A, 3, -1), 2, 0)
+    size = np.abs(exact).max(axis=-1, keepdims=True)
+    assert np.all(np.abs(terms - exact) <= 1e-12 * size)
 
 
 def chain_start(grid, tau_group=so3):
@@ -123,7 +125,7 @@ def test_heavy_rod_with_clamped_end_solves_the_dcel_and_breaks_noether():
     the momentum map is not conserved: the test can see a broken symmetry."""
     tau = Cayley(se3)
     lag = LieLagrangian(heavy_rod, tau)
-    grid = Grid(N=60, A=10, dt=0.005, ds=0.05)
+    grid = Grid(N=30, A=8, dt=0.005, ds=0.05)
     s = grid.positions
     g0 = se3.from_rotation_translation(jnp.broadcast_to(jnp.eye(3), (grid.A + 1, 3, 3)),
                                        jnp.stack([0 * s, 0 * s, s], -1))

@@ -13,6 +13,8 @@ its sides the natural conditions (4.8) (``a = 0, A``), (4.9) (``j = 0, N``), and
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
@@ -52,7 +54,11 @@ def strains(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
 
 def cell_terms(lagrangian: LieLagrangian, grid: Grid, g):
     """``(g^{-1} D_g l̄, μ, λ, ξ, η)`` at every cell, each ``(N, A, dim)`` (4.6)."""
-    g = check_group_field(lagrangian, grid, g)
+    return _cell_terms(lagrangian, grid, check_group_field(lagrangian, grid, g))
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _cell_terms(lagrangian: LieLagrangian, grid: Grid, g):
     xi = velocities(lagrangian, grid, g)[:, :-1]
     eta = strains(lagrangian, grid, g)[:-1]
     j, a = jnp.meshgrid(jnp.arange(grid.N), jnp.arange(grid.A), indexing="ij")

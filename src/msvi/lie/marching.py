@@ -141,7 +141,7 @@ def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
 def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
     def body(state, j):
         new, corrected, ok, rel, its, _, _ = _step(plan, state, j, left_vals, right_vals)
-        return new, (corrected, new.g_cur, ok, rel, its)
+        return new, (corrected, new.g_cur, new.m_prev, ok, rel, its)
 
     return jax.lax.scan(body, state, js)
 
@@ -192,10 +192,9 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
     chunk = max(1, min(int(chunk), N - 1))
     for start in range(1, N, chunk):
         begin = state
-        state, (corrected, nxt, ok, rel, its) = _run_chunk(plan, state,
-                                                           jnp.arange(start, start + chunk), lv, rv)
+        state, out = _run_chunk(plan, state, jnp.arange(start, start + chunk), lv, rv)
         count = min(chunk, N - start)
-        corrected, nxt, ok, rel, its = (np.asarray(x[:count]) for x in (corrected, nxt, ok, rel, its))
+        corrected, nxt, m_prev, ok, rel, its = (np.asarray(x[:count]) for x in out)
         failed = np.flatnonzero(~ok)
         good = count if failed.size == 0 else int(failed[0])
         g[start + 1 : start + 1 + good] = nxt[:good]
@@ -204,10 +203,9 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
         iterations[start - 1 : start - 1 + good] = its[:good]
         if failed.size:
             j = start + good
-            replay = begin
-            for jj in range(start, j):  # the state at the failed step, from the chunk start
-                replay = _step(plan, replay, jj, lv, rv)[0]
-            a = int(_failed_node(plan, replay, j, lv, rv))
+            failing = begin if good == 0 else _State(
+                jnp.asarray(g[j - 1]), jnp.asarray(nxt[good - 1]), jnp.asarray(m_prev[good - 1]))
+            a = int(_failed_node(plan, failing, j, lv, rv))
             node = node_of(j, a)
             raise NewtonError(
                 f"Newton failed at node (j, a) = {node} after {int(its[good])} iterations: "
