@@ -160,3 +160,31 @@ def test_bad_input_and_failure():
     j, a = info.value.node
     assert info.value.phi.shape == (grid.N + 1, a + 1, 3, 3)
     assert f"(j, a) = ({j}, {a})" in str(info.value)
+
+
+def test_del_of_lie_evolution_lagrangians_are_the_rows_and_columns_of_4_6():
+    """The DEL of L̄_d (N̄_d), through its untrivialized form L_d(g^j, g^{j+1}), are the rows
+    (columns) of the stationarity array (4.6), on a random field."""
+    from msvi.lie.evolution import lie_space_lagrangian, lie_time_lagrangian, trivialized_gradient
+
+    tau = Cayley(se3)
+    lag = LieLagrangian(heavy_rod, tau)
+    grid = Grid(N=4, A=3, dt=0.1, ds=0.2)
+    rng = np.random.default_rng(9)
+    g = se3.exp(jnp.asarray(0.3 * rng.standard_normal((*grid.shape, 6))))
+    r = np.asarray(stationarity(lag, grid, g))
+    L, Nd = lie_time_lagrangian(lag, grid), lie_space_lagrangian(lag, grid)
+
+    def xi_of(g0, g1, step):
+        return tau.tau_inv(se3.compose(se3.inverse(g0), g1)) / step
+
+    j = 2  # D_1 L_d(g^j, g^{j+1}) + D_2 L_d(g^{j-1}, g^j), trivialized at g^j
+    row = trivialized_gradient(lambda h: L(j, h, xi_of(h[:-1], g[j + 1, :-1], grid.dt))
+                               + L(j - 1, g[j - 1], xi_of(g[j - 1, :-1], h[:-1], grid.dt)),
+                               g[j], se3)
+    assert np.abs(np.asarray(row) - r[j]).max() <= 1e-12 * np.abs(r[j]).max()
+    a = 1
+    col = trivialized_gradient(lambda h: Nd(a, h, xi_of(h[:-1], g[:-1, a + 1], grid.ds))
+                               + Nd(a - 1, g[:, a - 1], xi_of(g[:-1, a - 1], h[:-1], grid.ds)),
+                               g[:, a], se3)
+    assert np.abs(np.asarray(col) - r[:, a]).max() <= 1e-12 * np.abs(r[:, a]).max()
