@@ -52,15 +52,20 @@ def strains(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
     return lagrangian.retraction.tau_inv(_relative(lagrangian, g[:, :-1], g[:, 1:])) / grid.ds
 
 
-def cell_terms(lagrangian: LieLagrangian, grid: Grid, g):
-    """``(g^{-1} D_g l̄, μ, λ, ξ, η)`` at every cell, each ``(N, A, dim)`` (4.6)."""
-    return _cell_terms(lagrangian, grid, check_group_field(lagrangian, grid, g))
+def cell_terms(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None):
+    """``(g^{-1} D_g l̄, μ, λ, ξ, η)`` at every cell, each ``(N, A, dim)`` (4.6).
+
+    ``xi`` (``eta``), ``(N, A, dim)``: the velocities (strains) a march solved for, used
+    instead of recomputing them from ``g`` (see :func:`msvi.lie.lie_time_stepping`).
+    """
+    g = check_group_field(lagrangian, grid, g)
+    xi = velocities(lagrangian, grid, g)[:, :-1] if xi is None else jnp.asarray(xi)
+    eta = strains(lagrangian, grid, g)[:-1] if eta is None else jnp.asarray(eta)
+    return _cell_terms(lagrangian, grid, g, xi, eta)
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1))
-def _cell_terms(lagrangian: LieLagrangian, grid: Grid, g):
-    xi = velocities(lagrangian, grid, g)[:, :-1]
-    eta = strains(lagrangian, grid, g)[:-1]
+def _cell_terms(lagrangian: LieLagrangian, grid: Grid, g, xi, eta):
     j, a = jnp.meshgrid(jnp.arange(grid.N), jnp.arange(grid.A), indexing="ij")
 
     def at(gc, x, e, jc, ac):
@@ -70,11 +75,11 @@ def _cell_terms(lagrangian: LieLagrangian, grid: Grid, g):
     return d_g, mu, lam, xi, eta
 
 
-def trivialized_partials(lagrangian: LieLagrangian, grid: Grid, g):
+def trivialized_partials(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None):
     """``(T^1, T^2, T^3)`` of (4.3) at every cell, each ``(N, A, dim)``: the left-trivialized
     partial derivatives ``g_k^{-1} D_k L_d`` of the untrivialized density."""
     group, tau = lagrangian.group, lagrangian.retraction
-    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g)
+    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g, xi, eta)
     t1 = d_g - mu / grid.dt - lam / grid.ds
     t2 = group.coAd(tau.tau(grid.dt * xi), mu) / grid.dt
     t3 = group.coAd(tau.tau(grid.ds * eta), lam) / grid.ds

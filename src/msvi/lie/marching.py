@@ -9,7 +9,11 @@ appears in both equations it enters and the momentum balance telescopes). For ev
         + (λ_a^j - Ad*_{τ(Δs η_{a-1}^j)} λ_{a-1}^j) / Δs - g^{-1} D_g l̄_a^j = 0,
 
 ``μ(ξ) = (dτ^{-1}_{Δt ξ})^T D_ξ l̄(g_a^j, ξ, η_a^j)`` (the discrete Legendre transform, a
-``dim x dim`` Newton solve per node, all nodes at once), then ``g_a^{j+1} = g_a^j τ(Δt ξ_a^j)``.
+``dim x dim`` Newton solve per node, all nodes at once), then ``g_a^{j+1} = g_a^j τ(Δt ξ_a^j)``,
+its rotation block returned to SO(3) by one Newton-Schulz step ``R (3I - R^T R)/2``: without
+it, the products drift off the group by a few ε per step, which biases every ``Ad*_{g^{-1}}``
+and makes the momentum maps drift linearly (1e-11 after 10^4 steps of a beam instead of
+3e-13).
 
 Sides ``a = 0, A``: prescribed group elements, or natural. Natural at ``a = 0`` drops the
 ``λ_{a-1}`` term (4.8); natural at ``a = A`` is ``Ad*_{τ(Δs η_{A-1}^j)} λ_{A-1}^j = 0`` (4.8),
@@ -79,6 +83,16 @@ def _initial_state(plan: _Plan, g0, g1) -> _State:
     return _State(g0, g1, group.coAd(tau.tau(grid.dt * xi), mu))
 
 
+def _orthonormalize(g):
+    """One Newton-Schulz step ``R <- R (3I - R^T R)/2`` on the rotation block: removes the
+    O(ε) per step drift of ``R`` off SO(3) that products accumulate."""
+    n = g.shape[-1]
+    R = g[..., :3, :3]
+    RtR = jnp.swapaxes(R, -1, -2) @ R
+    R = 0.5 * R @ (3.0 * jnp.eye(3) - RtR)
+    return g.at[..., :3, :3].set(R) if n == 4 else R
+
+
 def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
@@ -99,7 +113,7 @@ def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
             return lam[None], jnp.max(jnp.abs(lam) + jnp.abs(lam_ref))[None]
 
         res = newton_blocks(end_equation, eta0[None], rtol, max_iter)
-        g = g.at[A].set(group.compose(last, tau.tau(ds * res.z[0])))
+        g = g.at[A].set(_orthonormalize(group.compose(last, tau.tau(ds * res.z[0]))))
         ok_end, rel_end, it_end = res.converged[0], res.residual[0], res.iterations
 
     eta = tau.tau_inv(group.compose(group.inverse(g[:-1]), g[1:])) / ds
@@ -125,30 +139,31 @@ def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
         ok, rel = ok.at[0].set(True), rel.at[0].set(0.0)
     _, mu, _ = _at_nodes(plan, j)(g[:-1], xi, eta, a_idx)
     step = tau.tau(dt * xi)
-    g_next_bulk = group.compose(g[:-1], step)
+    g_next_bulk = _orthonormalize(group.compose(g[:-1], step))
     if plan.right_natural:
-        g_next_end = group.compose(g_next_bulk[-1], tau.tau(ds * eta[-1]))
+        g_next_end = _orthonormalize(group.compose(g_next_bulk[-1], tau.tau(ds * eta[-1])))
     else:
         g_next_end = right_vals[j + 1]
     g_next = jnp.concatenate([g_next_bulk, g_next_end[None]])
     new_state = _State(g, g_next, group.coAd(step, mu))
     ok_all = jnp.logical_and(jnp.all(ok), ok_end)
     rel_max = jnp.maximum(jnp.max(rel), rel_end)
-    return new_state, g[A], ok_all, rel_max, jnp.maximum(res.iterations, it_end), ok, rel
+    return (new_state, g[A], ok_all, rel_max, jnp.maximum(res.iterations, it_end), ok, rel,
+            xi)
 
 
 @functools.partial(jax.jit, static_argnums=0)
 def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
     def body(state, j):
-        new, corrected, ok, rel, its, _, _ = _step(plan, state, j, left_vals, right_vals)
-        return new, (corrected, new.g_cur, new.m_prev, ok, rel, its)
+        new, corrected, ok, rel, its, _, _, xi = _step(plan, state, j, left_vals, right_vals)
+        return new, (corrected, new.g_cur, new.m_prev, ok, rel, its, xi)
 
     return jax.lax.scan(body, state, js)
 
 
 @functools.partial(jax.jit, static_argnums=0)
 def _failed_node(plan: _Plan, state: _State, j, left_vals, right_vals):
-    *_, ok, rel = _step(plan, state, j, left_vals, right_vals)
+    *_, ok, rel, _ = _step(plan, state, j, left_vals, right_vals)
     return jnp.argmax(jnp.where(ok, -1.0, jnp.where(jnp.isfinite(rel), rel, jnp.inf)))
 
 
@@ -187,6 +202,10 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
     g = np.empty((N + 1, grid.A + 1, n, n))
     g[0], g[1] = g0, g1
     residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
+    rates = np.empty((N, grid.A, lag.dim))
+    group, tau = lag.group, lag.retraction
+    rates[0] = np.asarray(tau.tau_inv(group.compose(group.inverse(jnp.asarray(g0[:-1])),
+                                                    jnp.asarray(g1[:-1])))) / grid.dt
     state = _initial_state(plan, jnp.asarray(g0, dtype=jnp.float64),
                            jnp.asarray(g1, dtype=jnp.float64))
     chunk = max(1, min(int(chunk), N - 1))
@@ -194,11 +213,12 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
         begin = state
         state, out = _run_chunk(plan, state, jnp.arange(start, start + chunk), lv, rv)
         count = min(chunk, N - start)
-        corrected, nxt, m_prev, ok, rel, its = (np.asarray(x[:count]) for x in out)
+        corrected, nxt, m_prev, ok, rel, its, xi = (np.asarray(x[:count]) for x in out)
         failed = np.flatnonzero(~ok)
         good = count if failed.size == 0 else int(failed[0])
         g[start + 1 : start + 1 + good] = nxt[:good]
         g[start : start + good, -1] = corrected[:good]
+        rates[start : start + good] = xi[:good]
         residual[start - 1 : start - 1 + good] = rel[:good]
         iterations[start - 1 : start - 1 + good] = its[:good]
         if failed.size:
@@ -215,7 +235,7 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
                 phi=g[: j + 1].copy())
         if count < chunk:
             break
-    return g, residual, iterations
+    return g, residual, iterations, rates
 
 
 def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="natural",
@@ -225,13 +245,15 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
 
     ``left``, ``right``: ``"natural"`` for (4.8) or prescribed group elements (constant,
     ``(N+1, n, n)`` over ``j``, or a function of ``t``). Returns a :class:`~msvi.Solution`
-    whose ``phi`` is the group field ``(N+1, A+1, n, n)``. Raises
+    whose ``phi`` is the group field ``(N+1, A+1, n, n)`` and ``info["xi"]`` the velocities
+    ``ξ_a^j`` ``(N, A, dim)`` the march solved for (exactly those of ``g^{j+1} = g^j τ(Δt ξ)``;
+    recomputing them from ``g`` loses ``ε/(Δt|ξ|)`` to rounding). Raises
     :class:`~msvi.NewtonError` naming the node and keeping the levels computed.
     """
-    g, res, its = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
-                         as_condition(right, "a=A"), rtol, max_iter, chunk,
-                         node_of=lambda j, a: (j, a), level_name="level")
-    return Solution(g, grid, "lie time stepping", res, its)
+    g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
+                             as_condition(right, "a=A"), rtol, max_iter, chunk,
+                             node_of=lambda j, a: (j, a), level_name="level")
+    return Solution(g, grid, "lie time stepping", res, its, info={"xi": xi})
 
 
 def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial="natural",
@@ -239,12 +261,14 @@ def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial
                        chunk: int = 256) -> Solution:
     """March (4.7) in space from the slices ``g_0 = g[:, 0]``, ``g_1 = g[:, 1]`` (each
     ``(N+1, n, n)``): the algorithm of Sec. 5.2. ``initial``, ``final``: ``"natural"`` for the
-    zero-momentum conditions (4.9) or prescribed elements over ``a``."""
+    zero-momentum conditions (4.9) or prescribed elements over ``a``. ``info["eta"]``: the
+    strains ``η_a^j`` ``(N, A, dim)`` solved for."""
     try:
-        g, res, its = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
+        g, res, its, eta = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
                              as_condition(initial, "j=0"), as_condition(final, "j=N"), rtol,
                              max_iter, chunk, node_of=lambda a, j: (j, a), level_name="slice")
     except NewtonError as err:
         raise NewtonError(str(err), node=err.node, residual=err.residual,
                           iterations=err.iterations, phi=np.swapaxes(err.phi, 0, 1)) from None
-    return Solution(np.swapaxes(g, 0, 1), grid, "lie space stepping", res, its)
+    return Solution(np.swapaxes(g, 0, 1), grid, "lie space stepping", res, its,
+                    info={"eta": np.swapaxes(eta, 0, 1)})

@@ -23,17 +23,19 @@ from .lagrangian import LieLagrangian
 __all__ = ["lie_momentum_maps"]
 
 
-def lie_momentum_maps(lagrangian: LieLagrangian, grid: Grid, g, basis=None):
+def lie_momentum_maps(lagrangian: LieLagrangian, grid: Grid, g, basis=None, xi=None,
+                      eta=None):
     """``<J^k(Δ_a^j), b_i>`` for every vertex and cell: ``(3, N, A, r)``.
 
     ``basis``: ``(r, dim)`` rows spanning the Lie algebra of the subgroup ``H``; default the
-    whole group (``r = dim``).
+    whole group (``r = dim``). ``xi``, ``eta``: the rates a march solved for (see
+    :func:`msvi.lie.equations.cell_terms`).
     """
     g = check_group_field(lagrangian, grid, g)
     group = lagrangian.group
     basis = jnp.eye(lagrangian.dim) if basis is None else jnp.asarray(basis, dtype=jnp.float64)
     vertices = (g[:-1, :-1], g[1:, :-1], g[:-1, 1:])
     out = []
-    for t, gk in zip(trivialized_partials(lagrangian, grid, g), vertices, strict=True):
+    for t, gk in zip(trivialized_partials(lagrangian, grid, g, xi, eta), vertices, strict=True):
         out.append(group.coAd(group.inverse(gk), t) @ basis.T)
     return jnp.stack(out)

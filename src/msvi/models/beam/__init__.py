@@ -1,0 +1,9 @@
+"""The geometrically exact beam in SE(3) (Sec. 5)."""
+
+from .density import E6, Beam
+from .diagnostics import momentum_maps, space_energy, strain_range, time_energy
+from .section import CrossSection, Material
+from .shapes import advance, from_strain, straight
+
+__all__ = ["E6", "Beam", "CrossSection", "Material", "advance", "from_strain",
+           "momentum_maps", "space_energy", "straight", "strain_range", "time_energy"]

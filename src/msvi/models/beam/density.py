@@ -1,0 +1,94 @@
+"""The geometrically exact beam in SE(3): the density (5.1) on the triangle.
+
+``l(ξ, η) = ½ <J ξ, ξ> - ½ <C (η - E6), η - E6> - Π(g)`` with ``ξ = (ω, γ)``,
+``η = (Ω, Γ)`` (angular first), ``E6 = (0, 0, 0, 0, 0, 1)``,
+
+    J = diag(ρ I1, ρ I2, ρ (I1 + I2), ρ A, ρ A, ρ A),
+    C = diag(E I1, E I2, G It, k1 G A, k2 G A, E A),
+
+and the gravity potential per unit length ``Π(g) = -ρ A <a_g, r>`` for the gravitational
+acceleration ``a_g`` (e.g. ``(0, 0, -9.81)``) and the centroid ``r`` of ``g = (Λ, r)``. The
+triangle density is ``l_d = Δt Δs l(ξ_a^j, η_a^j)`` at ``g = g_a^j``: its units are J·s, so the
+momentum maps and energies below come out in SI units.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax.numpy as jnp
+import numpy as np
+
+from ...lie import Cayley, Retraction, se3
+from ...lie.lagrangian import LieLagrangian
+from .section import CrossSection, Material
+
+__all__ = ["Beam", "E6"]
+
+E6 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Beam:
+    """A beam of ``material`` and ``section`` under ``gravity`` [m/s²]."""
+
+    material: Material
+    section: CrossSection
+    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    retraction: Retraction = dataclasses.field(default_factory=lambda: Cayley(se3))
+
+    def __post_init__(self) -> None:
+        grav = tuple(float(x) for x in self.gravity)
+        if len(grav) != 3 or not all(np.isfinite(grav)):
+            raise ValueError(f"gravity must be three finite numbers, got {self.gravity!r}")
+        object.__setattr__(self, "gravity", grav)
+        if self.retraction.dim != 6:
+            raise ValueError(f"the beam lives on SE(3); got the retraction {self.retraction!r}")
+
+    @property
+    def inertia(self) -> np.ndarray:
+        """The diagonal of ``J`` [kg m, kg/m]."""
+        m, s = self.material, self.section
+        return m.rho * np.array([s.I1, s.I2, s.I1 + s.I2, s.A, s.A, s.A])
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        """The diagonal of ``C`` [N m², N]."""
+        m, s = self.material, self.section
+        return np.array([m.E * s.I1, m.E * s.I2, m.G * s.It, s.k1 * m.G * s.A, s.k2 * m.G * s.A,
+                         m.E * s.A])
+
+    @property
+    def wave_speeds(self) -> dict:
+        """Axial, shear and torsion wave speeds [m/s]."""
+        m, s = self.material, self.section
+        return {"axial": float(np.sqrt(m.E / m.rho)),
+                "shear": float(np.sqrt(min(s.k1, s.k2) * m.G / m.rho)),
+                "torsion": float(np.sqrt(m.G * s.It / (m.rho * (s.I1 + s.I2))))}
+
+    def kinetic(self, xi):
+        """``K(ξ) = ½ <J ξ, ξ>`` per unit length [J/m]."""
+        return 0.5 * jnp.sum(jnp.asarray(self.inertia) * xi**2, axis=-1)
+
+    def strain_energy(self, eta):
+        """``Φ(η) = ½ <C (η - E6), η - E6>`` per unit length [J/m]."""
+        e = eta - jnp.asarray(E6)
+        return 0.5 * jnp.sum(jnp.asarray(self.stiffness) * e**2, axis=-1)
+
+    def potential(self, g):
+        """``Π(g) = -ρ A <a_g, r>`` per unit length [J/m]."""
+        r = g[..., :3, 3]
+        return -self.material.rho * self.section.A * jnp.sum(jnp.asarray(self.gravity) * r, axis=-1)
+
+    @functools.cached_property
+    def lagrangian(self) -> LieLagrangian:
+        """The trivialized triangle density ``Δt Δs l(ξ, η)`` of (5.1) (built once, so that
+        compiled solvers are reused)."""
+        invariant = not any(self.gravity)
+
+        def density(g, xi, eta, dt, ds):
+            return dt * ds * (self.kinetic(xi) - self.strain_energy(eta) - self.potential(g))
+
+        return LieLagrangian(density, self.retraction, invariant=invariant,
+                             name=f"beam({self.material.name}, {self.section.name})")

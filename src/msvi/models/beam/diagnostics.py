@@ -1,0 +1,63 @@
+"""Energies, momentum maps and strains of a beam solution.
+
+* ``E_L^j = Σ_{a=0}^{A-1} Δs [K(ξ_a^j) + Φ(η_a^j) + Π(g_a^j)]``, ``j = 0..N-1``: (5.4) on the
+  triangles of level ``j``, the energy of the time evolution [J].
+* ``E_N,a = Σ_{j=0}^{N-1} Δt [-K(ξ_a^j) - <C (η_a^j - E6), E6> - Φ(η_a^j) + Π(g_a^j)]``,
+  ``a = 0..A-1``: (5.5), the energy of the space evolution (not a physical energy) [J s/m].
+* ``J_L`` (3.28), (4.16): ``Σ_a J^2(Δ_a^j)``, the total linear and angular momentum in the
+  spatial frame, ``(angular, linear)`` [kg m²/s, kg m/s]; ``J_N = Σ_j J^3(Δ_a^j)
+  = Σ_j Δt Ad*_{(g_a^j)^{-1}} λ_a^j``, the time integral of the force and moment transmitted
+  through the section ``a``.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from ...grid import Grid
+from ...lie.equations import strains, velocities
+from ...lie.momentum import lie_momentum_maps
+from ...structure.evolution import space_momenta, time_momenta
+from .density import E6, Beam
+
+__all__ = ["time_energy", "space_energy", "momentum_maps", "strain_range"]
+
+
+def time_energy(beam: Beam, grid: Grid, g) -> np.ndarray:
+    """``E_L`` (5.4) at each level ``j = 0..N-1``."""
+    lag = beam.lagrangian
+    xi = velocities(lag, grid, g)[:, :-1]
+    eta = strains(lag, grid, g)[:-1]
+    density = beam.kinetic(xi) + beam.strain_energy(eta) + beam.potential(jnp.asarray(g)[:-1, :-1])
+    return np.asarray(grid.ds * jnp.sum(density, axis=1))
+
+
+def space_energy(beam: Beam, grid: Grid, g) -> np.ndarray:
+    """``E_N`` (5.5) at each slice ``a = 0..A-1``."""
+    lag = beam.lagrangian
+    xi = velocities(lag, grid, g)[:, :-1]
+    eta = strains(lag, grid, g)[:-1]
+    stress_axial = jnp.sum(jnp.asarray(beam.stiffness) * (eta - jnp.asarray(E6)) * jnp.asarray(E6), axis=-1)
+    density = (-beam.kinetic(xi) - stress_axial - beam.strain_energy(eta)
+               + beam.potential(jnp.asarray(g)[:-1, :-1]))
+    return np.asarray(grid.dt * jnp.sum(density, axis=0))
+
+
+def momentum_maps(beam: Beam, grid: Grid, g, xi=None, eta=None):
+    """``(J_L, J_N, J_L scale, J_N scale)``: ``J_L^+`` per level ``(N, 6)`` and ``J_N^+`` per
+    slice ``(A, 6)``, with the sums of the magnitudes of their terms. Pass the ``xi``
+    (``eta``) of a time (space) march to use the rates it solved for."""
+    J = lie_momentum_maps(beam.lagrangian, grid, g, xi=xi, eta=eta)
+    _, JL, sl = time_momenta(J)
+    _, JN, sn = space_momenta(J)
+    return np.asarray(JL), np.asarray(JN), np.asarray(sl), np.asarray(sn)
+
+
+def strain_range(beam: Beam, grid: Grid, g) -> dict:
+    """The largest strains reached: bending/twist ``|Ω|`` [1/m], shear ``|Γ_12|`` and axial
+    ``|Γ_3 - 1|``."""
+    eta = np.asarray(strains(beam.lagrangian, grid, g))
+    return {"curvature": float(np.abs(eta[..., :3]).max()),
+            "shear": float(np.abs(eta[..., 3:5]).max()),
+            "axial": float(np.abs(eta[..., 5] - 1.0).max())}
