@@ -3,7 +3,9 @@
 from .density import E6, Beam
 from .diagnostics import momentum_maps, space_energy, strain_range, time_energy
 from .section import CrossSection, Material
+from .seed import XI_0, XI_1, seed_end_motion
 from .shapes import advance, from_strain, straight
 
 __all__ = ["E6", "Beam", "CrossSection", "Material", "advance", "from_strain",
-           "momentum_maps", "space_energy", "straight", "strain_range", "time_energy"]
+           "momentum_maps", "seed_end_motion", "space_energy", "straight", "strain_range",
+           "time_energy", "XI_0", "XI_1"]

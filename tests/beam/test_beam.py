@@ -1,0 +1,110 @@
+"""The geometrically exact beam (Sec. 5): sections, the density, space stepping of the seed's
+end motion, and time stepping of a free beam."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from msvi import Grid, NewtonError
+from msvi.grid import TRIANGLE
+from msvi.lie import lie_momentum_maps, lie_space_stepping, lie_time_stepping, stationarity
+from msvi.lie.equations import stationarity_scale
+from msvi.models.beam import (Beam, CrossSection, Material, advance, from_strain, momentum_maps,
+                              seed_end_motion, strain_range, time_energy)
+from msvi.structure.momentum import rectangle_sum
+
+
+def test_section_constants_and_validation():
+    sq = CrossSection.square(0.01)
+    assert sq.A == pytest.approx(1e-4) and sq.I1 == pytest.approx(1e-8 / 12)
+    assert sq.It == pytest.approx(0.1406 * 1e-8, rel=2e-3)      # Saint-Venant, square
+    circle = CrossSection.circle(0.01)
+    assert circle.It == pytest.approx(circle.I1 + circle.I2)      # polar moment
+    steel = Material.steel()
+    assert steel.G == pytest.approx(210e9 / 2.6)
+    beam = Beam(steel, sq)
+    np.testing.assert_allclose(beam.inertia, 7850 * np.array([sq.I1, sq.I2, 2 * sq.I1, 1e-4, 1e-4, 1e-4]))
+    assert beam.stiffness[5] == pytest.approx(210e9 * 1e-4)
+    with pytest.raises(ValueError, match="E must be positive and finite, got E=-1"):
+        Material(E=-1, nu=0.3, rho=1.0)
+    with pytest.raises(ValueError, match="-1 < nu < 0.5, got nu=0.7"):
+        Material(E=1.0, nu=0.7, rho=1.0)
+    with pytest.raises(ValueError, match="exactly one of nu"):
+        Material(E=1.0, rho=1.0)
+    with pytest.raises(ValueError, match="side must be positive|b must be positive"):
+        CrossSection.square(0.0)
+
+
+def rel(x, scale):
+    return float(np.max(np.abs(x)) / np.max(np.abs(scale)))
+
+
+def space_structure(beam, grid, g, eta):
+    """J_N drift along a and the covariant Noether quantity over the whole grid."""
+    JL, JN, sl, sn = momentum_maps(beam, grid, g, eta=eta)
+    J = lie_momentum_maps(beam.lagrangian, grid, g, eta=eta)
+    value, scale = rectangle_sum(J, TRIANGLE, grid, None)
+    return rel(JN - JN[0], sn), rel(value, scale)
+
+
+def test_space_stepping_gentle_seed_motion_conserves_J_N_and_covariant_noether():
+    """Steel, the seed's grid, the seed's end motion with 1% of its non-rigid part: the run
+    completes; J_N is constant along a and the covariant Noether quantity vanishes."""
+    grid = Grid(N=50, A=40, dt=0.04, ds=0.02)
+    beam = Beam(Material.steel(), CrossSection.square(0.01))
+    g0, g1 = seed_end_motion(grid, deviation=0.01)
+    sol = lie_space_stepping(beam.lagrangian, grid, g0, g1)
+    drift, noether = space_structure(beam, grid, sol.phi, sol.info["eta"])
+    assert drift <= 1e-12 and noether <= 1e-10
+    r, s = stationarity(beam.lagrangian, grid, sol.phi), stationarity_scale(beam.lagrangian, grid, sol.phi)
+    assert rel(r[1:-1, 1:-1], s) <= 1e-12 and rel(r[[0, -1], 1:-1], s) <= 1e-12  # (4.7), (4.9)
+
+
+@pytest.mark.parametrize("material", [Material.steel(), Material.rubber()])
+def test_space_stepping_of_the_seed_data_fails_at_the_second_slices_with_structure_intact(material):
+    """The seed's data (deviation 1) shear the end by |Γ_1| ~ 1 and stretch it by ~40%; the
+    march needs relative rotations near π between the first sections and its Legendre solve
+    fails there. What was computed before is kept, and on it J_N and the covariant Noether
+    quantity hold."""
+    grid = Grid(N=50, A=40, dt=0.04, ds=0.02)
+    beam = Beam(material, CrossSection.square(0.01))
+    g0, g1 = seed_end_motion(grid)
+    with pytest.raises(NewtonError) as info:
+        lie_space_stepping(beam.lagrangian, grid, g0, g1)
+    j, a = info.value.node
+    assert 2 <= a <= 3 and 20 <= j <= 40
+    kept = info.value.phi
+    done = Grid(N=50, A=kept.shape[1] - 1, dt=0.04, ds=0.02)
+    strains = strain_range(beam, done, kept)
+    assert strains["shear"] > 0.5 and strains["axial"] > 0.3
+    from msvi.lie import strains as strain_field
+    eta = np.asarray(strain_field(beam.lagrangian, done, kept))[:-1]
+    drift, noether = space_structure(beam, done, kept, eta)
+    assert drift <= 1e-12 and noether <= 1e-10
+
+
+def free_beam(N, A=20):
+    """A rubber beam, free at both ends, no gravity, released bent and twisted with a spin."""
+    grid = Grid(N=N, A=A, dt=1e-4, ds=0.8 / A)
+    beam = Beam(Material.rubber(), CrossSection.square(0.01))
+    g0 = from_strain(grid, [2.0, 0.0, 1.0, 0.0, 0.0, 1.0])
+    g1 = advance(g0, [0.0, 0.0, 3.0, 0.1, 0.0, 0.0], grid.dt)
+    return beam, grid, g0, g1
+
+
+def test_free_beam_conserves_linear_and_angular_momentum_over_1e4_steps():
+    beam, grid, g0, g1 = free_beam(10_000)
+    sol = lie_time_stepping(beam.lagrangian, grid, g0, g1)
+    JL, _, sl, _ = momentum_maps(beam, grid, sol.phi, xi=sol.info["xi"])
+    assert rel(JL - JL[0], sl) <= 1e-12
+    assert rel(JL[0], sl) > 0.1  # a nonzero momentum to conserve
+
+
+def test_free_beam_energy_is_bounded_without_drift_over_1e5_steps():
+    beam, grid, g0, g1 = free_beam(100_000, A=10)
+    sol = lie_time_stepping(beam.lagrangian, grid, g0, g1, chunk=4096)
+    energy = time_energy(beam, grid, sol.phi)
+    error = np.abs(energy - energy[0])
+    tenth = len(error) // 10
+    assert error[-tenth:].max() <= 2 * error[:tenth].max()
+    assert error.max() <= 0.1 * energy[0]
