@@ -108,3 +108,45 @@ def test_free_beam_energy_is_bounded_without_drift_over_1e5_steps():
     tenth = len(error) // 10
     assert error[-tenth:].max() <= 2 * error[:tenth].max()
     assert error.max() <= 0.1 * energy[0]
+
+
+def test_cantilever_under_gravity_keeps_its_clamp_and_energy():
+    from msvi.models.beam.scenarios import SCENARIOS
+    from msvi.lie import velocities
+
+    sc = SCENARIOS["cantilever"]
+    grid = Grid(N=1000, A=20, dt=1e-4, ds=0.04)
+    sc = type(sc)(sc.name, sc.description, sc.beam, grid, sc.direction, sc.data, sc.sides)
+    sol = sc.run()
+    np.testing.assert_array_equal(sol.phi[:, 0], np.broadcast_to(sol.phi[0, 0], (grid.N + 1, 4, 4)))
+    xi = sol.info["xi"]  # the velocities solved for: recomputing them loses ε/(Δt|ξ|)
+    r = np.asarray(stationarity(sc.beam.lagrangian, grid, sol.phi, xi=xi))
+    s = np.asarray(stationarity_scale(sc.beam.lagrangian, grid, sol.phi, xi=xi))
+    assert rel(r[1:-1, 1:-1], s) <= 1e-12 and rel(r[1:-1, -1], s) <= 1e-12  # (4.7), (4.8)
+    assert sol.phi[-1, -1, 2, 3] < -1e-3                                     # the tip falls
+    energy = time_energy(sc.beam, grid, sol.phi)
+    xi = velocities(sc.beam.lagrangian, grid, sol.phi)[:, :-1]
+    kinetic = np.asarray(grid.ds * sc.beam.kinetic(xi).sum(axis=1))
+    assert np.abs(energy - energy[0]).max() <= 1e-3 * kinetic.max()
+
+
+def test_bad_beam_input():
+    beam = Beam(Material.rubber(), CrossSection.square(0.01))
+    grid = Grid(N=10, A=5, dt=1e-4, ds=0.1)
+    g0 = from_strain(grid, [0, 0, 0, 0, 0, 1.0])
+    bad = g0.copy()
+    bad[2, :3, :3] *= 1.01
+    with pytest.raises(ValueError, match=r"rotation block of g0 .*batch index \(2,\)"):
+        lie_time_stepping(beam.lagrangian, grid, bad, g0)
+    bad = g0.copy()
+    bad[1, 3, 0] = 0.5
+    with pytest.raises(ValueError, match="g1 is not a homogeneous SE"):
+        lie_time_stepping(beam.lagrangian, grid, g0, bad)
+    with pytest.raises(ValueError, match=r"g0 must have shape \(6, 4, 4\)"):
+        lie_time_stepping(beam.lagrangian, grid, g0[:4], g0)
+    with pytest.raises(ValueError, match="prescribed values for side first must be"):
+        lie_time_stepping(beam.lagrangian, grid, g0, g0, left=np.stack([np.eye(4)] * 3))
+    flipped = g0.copy()
+    flipped[:, :3, :3] = np.diag([1.0, -1.0, -1.0])  # a half turn: outside the Cayley domain
+    with pytest.raises(ValueError, match="outside the domain of the Cayley map"):
+        lie_time_stepping(beam.lagrangian, grid, g0, flipped)

@@ -86,15 +86,16 @@ def trivialized_partials(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=
     return t1, t2, t3
 
 
-def stationarity(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
-    """The coefficients ``R_a^j`` of ``ζ_a^j`` in (4.6), shape ``(N+1, A+1, dim)``."""
-    return assemble(trivialized_partials(lagrangian, grid, g), TRIANGLE, grid)
+def stationarity(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None) -> jax.Array:
+    """The coefficients ``R_a^j`` of ``ζ_a^j`` in (4.6), shape ``(N+1, A+1, dim)``; ``xi``,
+    ``eta``: the rates of a march (see :func:`cell_terms`)."""
+    return assemble(trivialized_partials(lagrangian, grid, g, xi, eta), TRIANGLE, grid)
 
 
-def stationarity_scale(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
+def stationarity_scale(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None) -> jax.Array:
     """The same sums over the magnitudes of the terms of (4.6), each split into its parts."""
     group, tau = lagrangian.group, lagrangian.retraction
-    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g)
+    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g, xi, eta)
     t1 = jnp.abs(d_g) + jnp.abs(mu) / grid.dt + jnp.abs(lam) / grid.ds
     t2 = jnp.abs(group.coAd(tau.tau(grid.dt * xi), mu)) / grid.dt
     t3 = jnp.abs(group.coAd(tau.tau(grid.ds * eta), lam)) / grid.ds

@@ -38,8 +38,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import NewtonError
-from ..grid import Grid, check_finite
-from ..solvers.boundary import Natural, Prescribed, as_condition
+from ..grid import Grid
+from ..solvers.boundary import Natural, as_condition
 from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
 from .lagrangian import LieLagrangian
@@ -182,8 +182,34 @@ def _side_values(lag: LieLagrangian, grid: Grid, cond, side: str) -> np.ndarray:
         raise ValueError(f"prescribed values for side {side} must be a group element ({n}, {n}), "
                          f"an array ({grid.N + 1}, {n}, {n}) or a function of the marching "
                          f"coordinate; got shape {arr.shape}")
-    check_finite(arr, f"prescribed values for side {side}")
+    check_elements(lag, arr, f"prescribed values for side {side}")
     return np.ascontiguousarray(arr)
+
+
+def check_elements(lag: LieLagrangian, x, name: str) -> np.ndarray:
+    """Validate group elements: SE(3) (last row, rotation block) or SO(3) matrices."""
+    group = lag.group
+    if lag.dim == 6:
+        group.check(x, name=name)
+    else:
+        group.check_rotation(x, name=name)
+    return np.asarray(x, dtype=np.float64)
+
+
+def check_retraction_domain(lag: LieLagrangian, a, b, name: str) -> None:
+    """``τ^{-1}(a^{-1} b)`` must exist: for the Cayley map the relative rotation angle must be
+    below π (``1 + tr R > 0``)."""
+    if type(lag.retraction).__name__ != "Cayley":
+        return
+    group = lag.group
+    rel = np.asarray(group.compose(group.inverse(jnp.asarray(a)), jnp.asarray(b)))
+    R = rel[..., :3, :3] if lag.dim == 6 else rel
+    margin = 1.0 + np.trace(R, axis1=-2, axis2=-1)
+    if np.any(margin <= 1e-8):
+        idx = tuple(int(i) for i in np.argwhere(margin <= 1e-8)[0])
+        angle = float(np.degrees(np.arccos(np.clip((margin[idx] - 2.0) / 2.0, -1, 1))))
+        raise ValueError(f"{name} at index {idx}: the relative rotation is {angle:.1f} degrees, "
+                         f"outside the domain of the Cayley map (angles below 180 degrees)")
 
 
 def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
@@ -193,7 +219,10 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
         x = np.asarray(x, dtype=np.float64)
         if x.shape != (grid.A + 1, n, n):
             raise ValueError(f"{name} must have shape {(grid.A + 1, n, n)}, got {x.shape}")
-        check_finite(x, name)
+        check_elements(lag, x, name)
+    g0, g1 = np.asarray(g0, dtype=np.float64), np.asarray(g1, dtype=np.float64)
+    check_retraction_domain(lag, g0, g1, f"g0 -> g1 ({level_name} step)")
+    check_retraction_domain(lag, g0[:-1], g0[1:], "g0 (neighbouring nodes)")
     plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
                  int(max_iter))
     lv = jnp.asarray(_side_values(lag, grid, left, "first"))
