@@ -112,6 +112,14 @@ class DiscreteLagrangian:
         return f
 
     def transposed(self) -> DiscreteLagrangian:
+        """(Cached: the same object on every call, so compiled solvers are reused.)"""
+        cached = self.__dict__.get("_transposed")
+        if cached is None:
+            cached = self._make_transposed()
+            object.__setattr__(self, "_transposed", cached)
+        return cached
+
+    def _make_transposed(self) -> DiscreteLagrangian:
         """The density seen by the space evolution: time and space exchanged (Sec. 3.2.2).
 
         With ``(j', a') = (a, j)`` the triangle ``((j,a),(j+1,a),(j,a+1))`` becomes

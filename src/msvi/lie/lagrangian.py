@@ -140,6 +140,14 @@ class LieLagrangian:
         return L
 
     def transposed(self) -> LieLagrangian:
+        """(Cached: the same object on every call, so compiled solvers are reused.)"""
+        cached = self.__dict__.get("_transposed")
+        if cached is None:
+            cached = self._make_transposed()
+            object.__setattr__(self, "_transposed", cached)
+        return cached
+
+    def _make_transposed(self) -> LieLagrangian:
         """The density of the space evolution: ``l̄'(g, ξ', η'; dt', ds') = l̄(g, η', ξ'; ds', dt')``
         (time and space exchanged, as for :meth:`msvi.DiscreteLagrangian.transposed`)."""
         density, explicit = self.density, self.explicit

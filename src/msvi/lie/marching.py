@@ -73,6 +73,7 @@ def _at_nodes(plan: _Plan, j):
     return jax.vmap(one)
 
 
+@functools.partial(jax.jit, static_argnums=0)
 def _initial_state(plan: _Plan, g0, g1) -> _State:
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
@@ -80,7 +81,7 @@ def _initial_state(plan: _Plan, g0, g1) -> _State:
     xi = tau.tau_inv(group.compose(group.inverse(g0[:-1]), g1[:-1])) / grid.dt
     eta = tau.tau_inv(group.compose(group.inverse(g0[:-1]), g0[1:])) / grid.ds
     _, mu, _ = _at_nodes(plan, 0)(g0[:-1], xi, eta, jnp.arange(A))
-    return _State(g0, g1, group.coAd(tau.tau(grid.dt * xi), mu))
+    return _State(g0, g1, group.coAd(tau.tau(grid.dt * xi), mu)), xi
 
 
 def _orthonormalize(g):
@@ -201,10 +202,9 @@ def check_retraction_domain(lag: LieLagrangian, a, b, name: str) -> None:
     below π (``1 + tr R > 0``)."""
     if type(lag.retraction).__name__ != "Cayley":
         return
-    group = lag.group
-    rel = np.asarray(group.compose(group.inverse(jnp.asarray(a)), jnp.asarray(b)))
-    R = rel[..., :3, :3] if lag.dim == 6 else rel
-    margin = 1.0 + np.trace(R, axis1=-2, axis2=-1)
+    Ra = np.asarray(a)[..., :3, :3]
+    Rb = np.asarray(b)[..., :3, :3]
+    margin = 1.0 + np.einsum("...ij,...ij->...", Ra, Rb)  # 1 + tr(Ra^T Rb)
     if np.any(margin <= 1e-8):
         idx = tuple(int(i) for i in np.argwhere(margin <= 1e-8)[0])
         angle = float(np.degrees(np.arccos(np.clip((margin[idx] - 2.0) / 2.0, -1, 1))))
@@ -232,11 +232,8 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
     g[0], g[1] = g0, g1
     residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
     rates = np.empty((N, grid.A, lag.dim))
-    group, tau = lag.group, lag.retraction
-    rates[0] = np.asarray(tau.tau_inv(group.compose(group.inverse(jnp.asarray(g0[:-1])),
-                                                    jnp.asarray(g1[:-1])))) / grid.dt
-    state = _initial_state(plan, jnp.asarray(g0, dtype=jnp.float64),
-                           jnp.asarray(g1, dtype=jnp.float64))
+    state, rates[0] = _initial_state(plan, jnp.asarray(g0, dtype=jnp.float64),
+                                     jnp.asarray(g1, dtype=jnp.float64))
     chunk = max(1, min(int(chunk), N - 1))
     for start in range(1, N, chunk):
         begin = state
