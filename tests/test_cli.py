@@ -72,3 +72,22 @@ def test_run_wave_scenario_writes_outputs(runner, tmp_path):
     assert summary["status"] == "ok" and summary["max_error_vs_exact"] <= 1e-12
     assert (tmp_path / "w" / "solution.npz").exists()
     assert not list((tmp_path / "w").glob(".*tmp"))
+
+
+def test_run_seed_beam_writes_what_it_computed_and_exits_1(runner, tmp_path):
+    """The default scenario is the seed's beam example; its data stop the march at a = 2
+    (docs/beam.md): the outputs up to the failure are written and the exit status is 1."""
+    out = tmp_path / "seed"
+    result = runner.invoke(main, ["run", "--out", str(out)])
+    assert result.exit_code == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "seed-beam" and summary["status"] == "failed"
+    j, a = summary["failure"]["node"]
+    assert a == 2 and summary["failure"]["residual"] > 1e-12
+    assert summary["momentum_map_drift"] <= 1e-12 and summary["noether_residual"] <= 1e-10
+    from msvi.io.results import read_netcdf
+
+    ds = read_netcdf(out / "solution.nc")
+    assert ds.sizes["node"] == a + 1
+    assert (out / "paraview" / "beam.pvd").exists()
+    assert sorted(p.name for p in out.glob("*.png"))

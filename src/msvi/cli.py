@@ -14,11 +14,112 @@ import numpy as np
 
 from . import __version__
 
-SCENARIOS = {
+SCALAR_SCENARIOS = {
     "sine-gordon-kink": "sine-Gordon kink, v = 0.5, on [-10, 10] with its exact ends, "
-                        "time stepping to T = 10 (the default)",
+                        "time stepping to T = 10",
     "wave": "linear wave at c dt = ds against d'Alembert's solution",
 }
+
+
+def _all_scenarios() -> dict[str, str]:
+    from .models.beam.scenarios import SCENARIOS as BEAM
+
+    return {**{name: sc.description for name, sc in BEAM.items()}, **SCALAR_SCENARIOS}
+
+
+def _write_json(path: Path, data: dict) -> None:
+    from .io.atomic import atomic_write
+
+    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2) + "\n"))
+
+
+def _partial_beam_solution(scenario, err):
+    """What a failed beam march computed, as a Solution on the shorter grid (or None)."""
+    import dataclasses
+
+    from .solvers.solution import Solution
+
+    g = err.phi
+    grid = scenario.grid
+    if scenario.direction == "space":
+        done = g.shape[1] - 1
+        if done < 2:
+            return None
+        short = dataclasses.replace(grid, A=done)
+    else:
+        done = g.shape[0] - 1
+        if done < 2:
+            return None
+        short = dataclasses.replace(grid, N=done)
+    return Solution(g, short, f"lie {scenario.direction} stepping (stopped)", np.zeros(0),
+                    np.zeros(0, dtype=int))
+
+
+def _beam_figures(beam, solution) -> dict:
+    from .grid import TRIANGLE
+    from .lie import lie_momentum_maps
+    from .models.beam import momentum_maps, space_energy, strain_range, time_energy
+    from .structure.momentum import rectangle_sum
+
+    grid, g = solution.grid, solution.phi
+    xi, eta = solution.info.get("xi"), solution.info.get("eta")
+    JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=xi, eta=eta)
+    value, scale = rectangle_sum(lie_momentum_maps(beam.lagrangian, grid, g, xi=xi, eta=eta),
+                                 TRIANGLE, grid)
+    space = solution.method.startswith("lie space")
+    J, Js, E = (JN, sn, space_energy(beam, grid, g)) if space else (JL, sl, time_energy(beam, grid, g))
+    return {
+        "momentum_map": "J_N" if space else "J_L",
+        "momentum_map_drift": float(np.abs(J - J[0]).max() / np.abs(Js).max()),
+        "energy": "E_N" if space else "E_L",
+        "energy_relative_variation": float(np.ptp(E) / max(abs(E[0]), 1e-300)),
+        "noether_residual": float(np.abs(np.asarray(value)).max() / np.abs(np.asarray(scale)).max()),
+        "largest_strain": strain_range(beam, grid, g),
+    }
+
+
+def _run_beam(name: str, out: Path) -> int:
+    from . import NewtonError
+    from .io.paraview import write_paraview
+    from .io.results import beam_dataset, write_netcdf
+    from .models.beam.scenarios import SCENARIOS
+    from .plots import plot_all
+
+    scenario = SCENARIOS[name]
+    start = time.perf_counter()
+    summary = {"scenario": name, "description": scenario.description, "status": "ok",
+               "material": scenario.beam.material.name, "section": scenario.beam.section.name,
+               "N": scenario.grid.N, "A": scenario.grid.A, "dt": scenario.grid.dt,
+               "ds": scenario.grid.ds}
+    try:
+        solution = scenario.run()
+    except NewtonError as err:
+        summary.update(status="failed", failure={"node": list(err.node),
+                                                  "residual": err.residual, "message": str(err)})
+        solution = _partial_beam_solution(scenario, err)
+    summary["wall_time_s"] = time.perf_counter() - start
+    out.mkdir(parents=True, exist_ok=True)
+    if solution is not None:
+        summary.update(_beam_figures(scenario.beam, solution))
+        config = {"scenario": name, "N": scenario.grid.N, "A": scenario.grid.A,
+                  "dt": scenario.grid.dt, "ds": scenario.grid.ds}
+        ds = beam_dataset(scenario.beam, solution, config=config)
+        write_netcdf(ds, out / "solution.nc")
+        plot_all(ds, out)
+        write_paraview(ds, out / "paraview", stride=max(1, solution.grid.N // 50))
+    _write_json(out / "summary.json", summary)
+    for key, value in summary.items():
+        if key in ("failure", "largest_strain", "description"):
+            continue
+        click.echo(f"{key:28s} {value:.6g}" if isinstance(value, float) else f"{key:28s} {value}")
+    if "largest_strain" in summary:
+        strains = ", ".join(f"{k} {v:.3g}" for k, v in summary["largest_strain"].items())
+        click.echo(f"{'largest strain':28s} {strains}")
+    click.echo(f"{'written to':28s} {out}")
+    if summary["status"] != "ok":
+        click.echo(f"msvi: {name}: {summary['failure']['message']} (see docs/beam.md)", err=True)
+        return 1
+    return 0
 
 
 def _atomic_save_npz(path: Path, **arrays) -> None:
@@ -155,21 +256,28 @@ def verify(model: str, as_json: bool, direction: str | None, sides: str | None) 
 @main.command()
 def scenarios() -> None:
     """List the built-in scenarios."""
-    for name, text in SCENARIOS.items():
-        click.echo(f"{name:20s} {text}")
+    for name, text in _all_scenarios().items():
+        click.echo(f"{name:18s} {text}")
 
 
 @main.command()
-@click.argument("scenario", default="sine-gordon-kink")
+@click.argument("scenario", default="seed-beam")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Folder for solution.npz and summary.json (default ./msvi-output/SCENARIO).")
+              help="Output folder (default ./msvi-output/SCENARIO).")
 def run(scenario: str, out: Path | None) -> None:
-    """Run a built-in SCENARIO and print its figures of merit."""
+    """Run a built-in SCENARIO (default: the seed's beam example) and write its results.
+
+    Beam scenarios write solution.nc, summary.json, figures and ParaView files; exit status
+    1 when the march fails (what was computed is still written), 2 on bad input.
+    """
     runners = {"sine-gordon-kink": _run_kink, "wave": _run_wave}
-    if scenario not in runners:
-        click.echo(f"msvi: unknown scenario {scenario!r}; choose from {', '.join(runners)}",
+    known = _all_scenarios()
+    if scenario not in known:
+        click.echo(f"msvi: unknown scenario {scenario!r}; choose from {', '.join(known)}",
                    err=True)
         sys.exit(2)
+    if scenario not in runners:
+        sys.exit(_run_beam(scenario, out or Path("msvi-output") / scenario))
     start = time.perf_counter()
     g, sol, figures = runners[scenario]()
     summary = {"scenario": scenario, "status": "ok", "N": g.N, "A": g.A, "dt": g.dt,
