@@ -14,7 +14,6 @@ import argparse
 import dataclasses
 import time
 
-import msvi
 from msvi import Grid, NewtonError
 from msvi.models.beam.scenarios import SCENARIOS
 

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-import msvi
 from msvi import Grid, NewtonError
 from msvi.lie import lie_space_stepping, lie_time_stepping
 from msvi.models.beam import Beam, CrossSection, Material, advance, from_strain

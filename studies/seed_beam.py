@@ -17,8 +17,7 @@ import time
 
 import numpy as np
 
-import msvi
-from msvi import Grid, NewtonError
+from msvi import NewtonError
 from msvi.grid import TRIANGLE
 from msvi.lie import lie_momentum_maps, lie_space_stepping, strains
 from msvi.models.beam import Beam, CrossSection, Material, momentum_maps, seed_end_motion

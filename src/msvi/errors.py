@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["NewtonError", "SingularJacobianError"]
+__all__ = ["NewtonError", "SingularJacobianError", "march_failure"]
 
 
 class NewtonError(RuntimeError):
@@ -26,6 +26,17 @@ class NewtonError(RuntimeError):
         self.residual = residual
         self.iterations = iterations
         self.phi = phi
+
+
+def march_failure(node: tuple[int, int], residual: float, iterations: int, rtol: float,
+                  level_name: str, phi: np.ndarray) -> NewtonError:
+    """The error of a march whose local solve at ``node`` failed; ``phi`` holds the levels
+    (slices) computed before the failed step."""
+    kept = phi.shape[0] - 1
+    return NewtonError(
+        f"Newton failed at node (j, a) = {node} after {iterations} iterations: relative "
+        f"residual {residual:.3e} > rtol = {rtol:g}; {level_name}s 0..{kept} are kept in .phi",
+        node=node, residual=residual, iterations=iterations, phi=phi)
 
 
 class SingularJacobianError(NewtonError):

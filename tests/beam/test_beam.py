@@ -1,7 +1,6 @@
 """The geometrically exact beam (Sec. 5): sections, the density, space stepping of the seed's
 end motion, and time stepping of a free beam."""
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 

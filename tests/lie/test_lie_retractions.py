@@ -11,7 +11,6 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from hypothesis import given, settings
-import hypothesis.strategies as st
 
 from lie_testing import (
     RETRACTION_IDS,

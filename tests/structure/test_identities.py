@@ -1,7 +1,6 @@
 """Identities that hold for any field: (3.8), Σ_k Ω^k = 0, (3.11), (3.19)-(3.20), (3.22),
 (3.26)-(3.27), Lemma 3.12."""
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 

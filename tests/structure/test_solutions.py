@@ -2,7 +2,6 @@
 time and space evolutions for every boundary case of Props. 3.5-3.7 and 3.9-3.11, the
 Noether theorems (3.13)-(3.15) and Theorem 3.13."""
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 

@@ -37,7 +37,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import NewtonError
+from ..errors import NewtonError, march_failure
 from ..grid import Grid
 from ..solvers.boundary import Natural, as_condition
 from ..solvers.newton import newton_blocks
@@ -253,12 +253,8 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
                 jnp.asarray(g[j - 1]), jnp.asarray(nxt[good - 1]), jnp.asarray(m_prev[good - 1]))
             a = int(_failed_node(plan, failing, j, lv, rv))
             node = node_of(j, a)
-            raise NewtonError(
-                f"Newton failed at node (j, a) = {node} after {int(its[good])} iterations: "
-                f"relative residual {float(rel[good]):.3e} > rtol = {rtol:g}; "
-                f"{level_name}s 0..{j} are kept in .phi",
-                node=node, residual=float(rel[good]), iterations=int(its[good]),
-                phi=g[: j + 1].copy())
+            raise march_failure(node, float(rel[good]), int(its[good]), rtol, level_name,
+                                g[: j + 1].copy())
         if count < chunk:
             break
     return g, residual, iterations, rates

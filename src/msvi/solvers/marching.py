@@ -35,10 +35,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import NewtonError
+from ..errors import march_failure
 from ..grid import TRIANGLE, Grid
 from ..lagrangian import DiscreteLagrangian
-from .boundary import Natural, Prescribed, prescribed_values
+from .boundary import Natural, prescribed_values
 from .newton import newton, newton_blocks
 
 __all__ = ["MarchResult", "flow", "march", "plan_for"]
@@ -222,13 +222,8 @@ def march(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left, right, *
             j = start + good
             a = int(_failed_node(plan, jnp.asarray(phi[j - 1]), jnp.asarray(phi[j]), j, lv, rv))
             node = node_of(j, a)
-            raise NewtonError(
-                f"Newton failed at node (j, a) = {node} after {int(its[good])} iterations: "
-                f"relative residual {float(rel[good]):.3e} > rtol = {rtol:g}; "
-                f"{level_name}s 0..{j} are kept in .phi",
-                node=node, residual=float(rel[good]), iterations=int(its[good]),
-                phi=phi[: j + 1].copy(),
-            )
+            raise march_failure(node, float(rel[good]), int(its[good]), rtol, level_name,
+                                phi[: j + 1].copy())
         if count < chunk:
             break
     if isinstance(right, Natural):
