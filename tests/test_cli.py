@@ -70,7 +70,7 @@ def test_run_wave_scenario_writes_outputs(runner, tmp_path):
     assert result.exit_code == 0, result.output
     summary = json.loads((tmp_path / "w" / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["max_error_vs_exact"] <= 1e-12
-    assert (tmp_path / "w" / "solution.npz").exists()
+    assert (tmp_path / "w" / "solution.nc").exists() and list((tmp_path / "w").glob("*.png"))
     assert not list((tmp_path / "w").glob(".*tmp"))
 
 

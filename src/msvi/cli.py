@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -122,19 +120,6 @@ def _run_beam(name: str, out: Path) -> int:
     return 0
 
 
-def _atomic_save_npz(path: Path, **arrays) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _run_kink():
     from .grid import Grid
     from .models import kink, sine_gordon, sine_gordon_energy
@@ -147,15 +132,15 @@ def _run_kink():
     t, s = g.mesh()
     error = float(np.abs(sol.phi - np.asarray(exact(t, s))).max())
     energy = sine_gordon_energy(sol.phi, g)
-    return g, sol, {"max_error_vs_exact": error,
-                    "energy_relative_variation": float(np.ptp(energy) / energy[0])}
+    return g, sol, energy, {"max_error_vs_exact": error,
+                            "energy_relative_variation": float(np.ptp(energy) / energy[0])}
 
 
 def _run_wave():
     import jax.numpy as jnp
 
     from .grid import Grid
-    from .models import dalembert, on_grid, wave
+    from .models import dalembert, on_grid, wave, wave_energy
     from .solvers import time_stepping
 
     exact = dalembert(lambda x: jnp.exp(-40 * (x - 0.7) ** 2), lambda x: 0.0 * x)
@@ -163,7 +148,7 @@ def _run_wave():
     ref = on_grid(exact, g)
     sol = time_stepping(wave(1.0), g, ref[0], ref[1], left=lambda t: exact(t, 0.0),
                         right=lambda t: exact(t, g.L))
-    return g, sol, {"max_error_vs_exact": float(np.abs(sol.phi - ref).max())}
+    return g, sol, wave_energy(sol.phi, g), {"max_error_vs_exact": float(np.abs(sol.phi - ref).max())}
 
 
 @click.group()
@@ -278,16 +263,20 @@ def run(scenario: str, out: Path | None) -> None:
         sys.exit(2)
     if scenario not in runners:
         sys.exit(_run_beam(scenario, out or Path("msvi-output") / scenario))
+    from .io.results import scalar_dataset, write_netcdf
+    from .plots import plot_all
+
     start = time.perf_counter()
-    g, sol, figures = runners[scenario]()
+    g, sol, energy, figures = runners[scenario]()
     summary = {"scenario": scenario, "status": "ok", "N": g.N, "A": g.A, "dt": g.dt,
                "ds": g.ds, "wall_time_s": time.perf_counter() - start,
                "largest_newton_residual": float(sol.residual.max()), **figures}
     out = out or Path("msvi-output") / scenario
-    _atomic_save_npz(out / "solution.npz", phi=sol.phi, t=g.times, s=g.positions)
-    tmp = out / ".summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2) + "\n")
-    os.replace(tmp, out / "summary.json")
+    out.mkdir(parents=True, exist_ok=True)
+    ds = scalar_dataset(sol, energy=energy, config={"scenario": scenario})
+    write_netcdf(ds, out / "solution.nc")
+    plot_all(ds, out)
+    _write_json(out / "summary.json", summary)
     for key, value in summary.items():
         click.echo(f"{key:28s} {value:.6g}" if isinstance(value, float) else f"{key:28s} {value}")
     click.echo(f"{'written to':28s} {out}")
