@@ -73,10 +73,6 @@ def _node_partials(plan: _Plan):
     return D(0), D(1), D(2)
 
 
-def _inf(x):
-    return jnp.max(jnp.abs(x))
-
-
 def _step(plan: _Plan, prev, cur, j, left_vals, right_vals, details: bool = False):
     """One step of the march: ``(φ^{j-1}, φ^j) -> (φ_A^j corrected, φ^{j+1})`` and diagnostics."""
     D1, D2, D3 = _node_partials(plan)
