@@ -90,4 +90,15 @@ def test_run_seed_beam_writes_what_it_computed_and_exits_1(runner, tmp_path):
     ds = read_netcdf(out / "solution.nc")
     assert ds.sizes["node"] == a + 1
     assert (out / "paraview" / "beam.pvd").exists()
-    assert sorted(p.name for p in out.glob("*.png"))
+    figures = sorted(out.glob("*.png"))
+    assert figures
+
+    shown = runner.invoke(main, ["show", str(out)])
+    assert shown.exit_code == 0 and "status" in shown.output and "failed" in shown.output
+    for figure in figures:
+        figure.unlink()
+    redrawn = runner.invoke(main, ["plot", str(out)])
+    assert redrawn.exit_code == 0, redrawn.output
+    assert sorted(out.glob("*.png")) == figures
+    empty = runner.invoke(main, ["show", str(tmp_path / "nothing")])
+    assert empty.exit_code == 2 and "holds no msvi results" in empty.output

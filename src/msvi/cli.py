@@ -280,3 +280,40 @@ def run(scenario: str, out: Path | None) -> None:
     for key, value in summary.items():
         click.echo(f"{key:28s} {value:.6g}" if isinstance(value, float) else f"{key:28s} {value}")
     click.echo(f"{'written to':28s} {out}")
+
+
+def _results_folder(folder: Path) -> Path:
+    if not (folder / "summary.json").exists() and not (folder / "solution.nc").exists():
+        click.echo(f"msvi: {folder} holds no msvi results (no summary.json or solution.nc)",
+                   err=True)
+        sys.exit(2)
+    return folder
+
+
+@main.command()
+@click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
+def show(folder: Path) -> None:
+    """Print the summary of a finished run in FOLDER."""
+    summary = json.loads((_results_folder(folder) / "summary.json").read_text())
+    for key, value in summary.items():
+        if isinstance(value, dict):
+            value = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
+                              for k, v in value.items())
+        elif isinstance(value, float):
+            value = f"{value:.6g}"
+        click.echo(f"{key:28s} {value}")
+
+
+@main.command()
+@click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
+def plot(folder: Path) -> None:
+    """Redraw the figures of a run in FOLDER from its solution.nc alone."""
+    from .io.results import read_netcdf
+    from .plots import plot_all
+
+    path = _results_folder(folder) / "solution.nc"
+    if not path.exists():
+        click.echo(f"msvi: {path} does not exist (the run stopped before any result)", err=True)
+        sys.exit(2)
+    for figure in plot_all(read_netcdf(path), folder):
+        click.echo(str(figure))
