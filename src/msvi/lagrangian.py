@@ -113,11 +113,7 @@ class DiscreteLagrangian:
 
     def transposed(self) -> DiscreteLagrangian:
         """(Cached: the same object on every call, so compiled solvers are reused.)"""
-        cached = self.__dict__.get("_transposed")
-        if cached is None:
-            cached = self._make_transposed()
-            object.__setattr__(self, "_transposed", cached)
-        return cached
+        return cached_transpose(self)
 
     def _make_transposed(self) -> DiscreteLagrangian:
         """The density seen by the space evolution: time and space exchanged (Sec. 3.2.2).
@@ -187,6 +183,16 @@ class DiscreteLagrangian:
             if not np.all(block == 0.0):
                 return False
         return True
+
+
+def cached_transpose(density):
+    """``density._make_transposed()``, made once and kept on the (frozen) instance: compiled
+    solvers are keyed by the density's identity, so a new object would recompile them."""
+    cached = density.__dict__.get("_transposed")
+    if cached is None:
+        cached = density._make_transposed()
+        object.__setattr__(density, "_transposed", cached)
+    return cached
 
 
 def cell_values(phi: jax.Array, cell: Cell, grid: Grid) -> list[jax.Array]:

@@ -30,6 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..lagrangian import cached_transpose
 from .retractions import Retraction
 
 __all__ = ["LieLagrangian"]
@@ -141,11 +142,7 @@ class LieLagrangian:
 
     def transposed(self) -> LieLagrangian:
         """(Cached: the same object on every call, so compiled solvers are reused.)"""
-        cached = self.__dict__.get("_transposed")
-        if cached is None:
-            cached = self._make_transposed()
-            object.__setattr__(self, "_transposed", cached)
-        return cached
+        return cached_transpose(self)
 
     def _make_transposed(self) -> LieLagrangian:
         """The density of the space evolution: ``l̄'(g, ξ', η'; dt', ds') = l̄(g, η', ξ'; ds', dt')``

@@ -163,30 +163,20 @@ def verify(problem: Problem, seed: int = 0) -> tuple[list[Check], dict]:
                              "0 if L_d is invariant (Theorem 3.3)"))
         Jm, Jp, jsc = time_momentum_maps(lag, g, phi, sym)
         Nm, Np, nsc = space_momentum_maps(lag, g, phi, sym)
-        drift_L = _rel(Jp - Jp[0], jsc)
-        drift_N = _rel(Np - Np[0], nsc)
-        if time:
-            conserved = all(natural)
-            checks.append(_check("J_L conserved in time", "Theorem 3.13", drift_L,
-                                 "0 (zero traction)" if conserved else "not predicted",
-                                 expect_zero=conserved))
-            change = Np[g.A - 1] - Nm[0]
-            predicted = space_momentum_change(lag, g, phi, sym, 0, g.A - 1)
-            checks.append(_check("J_N change equals the boundary sum", "(3.31)",
-                                 _rel(change - predicted, nsc),
-                                 "0 (zero traction)" if conserved else "not predicted",
-                                 expect_zero=conserved))
-        else:
-            conserved = all(natural)
-            checks.append(_check("J_N conserved in space", "Theorem 3.13", drift_N,
-                                 "0 (zero momentum)" if conserved else "not predicted",
-                                 expect_zero=conserved))
-            change = Jp[g.N - 1] - Jm[0]
-            predicted = time_momentum_change(lag, g, phi, sym, 0, g.N - 1)
-            checks.append(_check("J_L change equals the boundary sum", "(3.32)",
-                                 _rel(change - predicted, jsc),
-                                 "0 (zero momentum)" if conserved else "not predicted",
-                                 expect_zero=conserved))
+        conserved = all(natural)
+        if time:  # Theorem 3.13 with zero traction: J_L conserved, J_N obeys (3.31)
+            kept, drift, why = "J_L conserved in time", _rel(Jp - Jp[0], jsc), "zero traction"
+            moved, equation = "J_N change equals the boundary sum", "(3.31)"
+            miss = _rel(Np[g.A - 1] - Nm[0] - space_momentum_change(lag, g, phi, sym, 0, g.A - 1),
+                        nsc)
+        else:     # with zero momentum: J_N conserved, J_L obeys (3.32)
+            kept, drift, why = "J_N conserved in space", _rel(Np - Np[0], nsc), "zero momentum"
+            moved, equation = "J_L change equals the boundary sum", "(3.32)"
+            miss = _rel(Jp[g.N - 1] - Jm[0] - time_momentum_change(lag, g, phi, sym, 0, g.N - 1),
+                        jsc)
+        predicted = f"0 ({why})" if conserved else "not predicted"
+        checks.append(_check(kept, "Theorem 3.13", drift, predicted, expect_zero=conserved))
+        checks.append(_check(moved, equation, miss, predicted, expect_zero=conserved))
     run = {"model": problem.name, "density": lag.name, "direction": problem.direction,
            "sides": ["natural" if n else "prescribed" for n in natural],
            "grid": dataclasses.asdict(g), "tolerance": TOLERANCE,
