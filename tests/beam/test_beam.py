@@ -26,8 +26,11 @@ def test_section_constants_and_validation():
     assert beam.stiffness[5] == pytest.approx(210e9 * 1e-4)
     with pytest.raises(ValueError, match="E must be positive and finite, got E=-1"):
         Material(E=-1, nu=0.3, rho=1.0)
-    with pytest.raises(ValueError, match="-1 < nu < 0.5, got nu=0.7"):
+    with pytest.raises(ValueError, match="-1 < nu <= 0.5, got nu=0.7"):
         Material(E=1.0, nu=0.7, rho=1.0)
+    with pytest.raises(ValueError, match="got nu=-1"):
+        Material(E=1.0, nu=-1.0, rho=1.0)
+    assert Material(E=3.0, nu=0.5, rho=1.0).G == pytest.approx(1.0)   # incompressible limit
     with pytest.raises(ValueError, match="exactly one of nu"):
         Material(E=1.0, rho=1.0)
     with pytest.raises(ValueError, match="side must be positive|b must be positive"):

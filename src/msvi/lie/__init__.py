@@ -4,7 +4,7 @@ from msvi.lie import se3, so3
 from msvi.lie.equations import stationarity, strains, trivialized_partials, velocities
 from msvi.lie.evolution import lie_space_lagrangian, lie_time_lagrangian
 from msvi.lie.lagrangian import LieLagrangian
-from msvi.lie.marching import lie_space_stepping, lie_time_stepping
+from msvi.lie.marching import MarchState, lie_space_stepping, lie_time_stepping
 from msvi.lie.momentum import lie_momentum_maps
 from msvi.lie.retractions import Cayley, Exponential, Retraction
 
@@ -15,6 +15,7 @@ __all__ = [
     "Cayley",
     "Exponential",
     "LieLagrangian",
+    "MarchState",
     "lie_momentum_maps",
     "lie_space_lagrangian",
     "lie_space_stepping",

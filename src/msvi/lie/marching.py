@@ -44,7 +44,7 @@ from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
 from .lagrangian import LieLagrangian
 
-__all__ = ["lie_time_stepping", "lie_space_stepping"]
+__all__ = ["lie_time_stepping", "lie_space_stepping", "MarchState"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,6 +61,59 @@ class _State(NamedTuple):
     g_prev: jax.Array  # (A+1, n, n)
     g_cur: jax.Array   # (A+1, n, n)
     m_prev: jax.Array  # (A, dim): Ad*_{τ(Δt ξ^{j-1})} μ^{j-1}
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class MarchState:
+    """Where a time march stands after a chunk of steps: all it needs to go on exactly.
+
+    ``level``: the levels ``g^0..g^level`` are computed (the last node of ``g^level`` is still
+    to be corrected by the next step when the side ``a = A`` is natural, (4.8)); ``g``:
+    ``(level+1, A+1, n, n)``; ``xi``: ``(level, A, dim)`` the velocities solved for;
+    ``residual``, ``iterations``: ``(level-1,)`` per step; ``carried``: the march's own state
+    ``(g^{level-1}, g^level, Ad*_{τ(Δt ξ^{level-1})} μ^{level-1})``. Passing it as ``resume``
+    continues the march with the very operations an uninterrupted run performs, so a resumed
+    run ends bit for bit where the uninterrupted one does.
+    """
+
+    level: int
+    g: np.ndarray
+    xi: np.ndarray
+    residual: np.ndarray
+    iterations: np.ndarray
+    carried: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The state as named arrays (e.g. for ``numpy.savez``); inverse of :meth:`from_arrays`."""
+        return {"level": np.asarray(self.level), "g": self.g, "xi": self.xi,
+                "residual": self.residual, "iterations": self.iterations,
+                "g_prev": self.carried[0], "g_cur": self.carried[1], "m_prev": self.carried[2]}
+
+    @classmethod
+    def from_arrays(cls, arrays) -> MarchState:
+        try:
+            level = int(arrays["level"])
+            return cls(level, np.asarray(arrays["g"]), np.asarray(arrays["xi"]),
+                       np.asarray(arrays["residual"]), np.asarray(arrays["iterations"]),
+                       tuple(np.asarray(arrays[k]) for k in ("g_prev", "g_cur", "m_prev")))
+        except KeyError as exc:
+            raise ValueError(f"not a march state: the array {exc.args[0]!r} is missing") from None
+
+
+def _check_resume(state: MarchState, grid: Grid, n: int, dim: int) -> None:
+    A, level = grid.A, state.level
+    want = {"g": (level + 1, A + 1, n, n), "xi": (level, A, dim), "residual": (level - 1,),
+            "iterations": (level - 1,)}
+    if not 1 <= level < grid.N:
+        raise ValueError(f"resume: the state is at level {level}, outside 1..N-1 = 1..{grid.N - 1}")
+    for key, shape in want.items():
+        if getattr(state, key).shape != shape:
+            raise ValueError(f"resume: {key} has shape {getattr(state, key).shape}, expected "
+                             f"{shape} for level {level} on this grid")
+    shapes = [(A + 1, n, n), (A + 1, n, n), (A, dim)]
+    for name, x, shape in zip(("g_prev", "g_cur", "m_prev"), state.carried, shapes, strict=True):
+        if x.shape != shape:
+            raise ValueError(f"resume: {name} has shape {x.shape}, expected {shape}")
 
 
 def _at_nodes(plan: _Plan, j):
@@ -213,7 +266,7 @@ def check_retraction_domain(lag: LieLagrangian, a, b, name: str) -> None:
 
 
 def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
-           node_of, level_name):
+           node_of, level_name, on_chunk=None, resume: MarchState | None = None):
     n = lag.matrix_size
     for name, x in (("g0", g0), ("g1", g1)):
         x = np.asarray(x, dtype=np.float64)
@@ -235,7 +288,19 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
     state, rates[0] = _initial_state(plan, jnp.asarray(g0, dtype=jnp.float64),
                                      jnp.asarray(g1, dtype=jnp.float64))
     chunk = max(1, min(int(chunk), N - 1))
-    for start in range(1, N, chunk):
+    first = 1
+    if resume is not None:
+        _check_resume(resume, grid, n, lag.dim)
+        level = resume.level
+        # (the last node of g^1 may have been corrected by a natural side a = A)
+        if not (np.array_equal(resume.g[0, :-1], g0[:-1])
+                and np.array_equal(resume.g[1, :-1], g1[:-1])):
+            raise ValueError("resume: the state's first two levels differ from g0, g1")
+        g[: level + 1], rates[:level] = resume.g, resume.xi
+        residual[: level - 1], iterations[: level - 1] = resume.residual, resume.iterations
+        state = _State(*(jnp.asarray(x, dtype=jnp.float64) for x in resume.carried))
+        first = level
+    for start in range(first, N, chunk):
         begin = state
         state, out = _run_chunk(plan, state, jnp.arange(start, start + chunk), lv, rv)
         count = min(chunk, N - start)
@@ -255,6 +320,10 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
             node = node_of(j, a)
             raise march_failure(node, float(rel[good]), int(its[good]), rtol, level_name,
                                 g[: j + 1].copy())
+        level = start + count
+        if on_chunk is not None:
+            on_chunk(MarchState(level, g[: level + 1], rates[:level], residual[: level - 1],
+                                iterations[: level - 1], tuple(np.asarray(x) for x in state)))
         if count < chunk:
             break
     return g, residual, iterations, rates
@@ -262,7 +331,8 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
 
 def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="natural",
                       right="natural", rtol: float = 1e-12, max_iter: int = 25,
-                      chunk: int = 256) -> Solution:
+                      chunk: int = 256, on_chunk=None,
+                      resume: MarchState | None = None) -> Solution:
     """March (4.7) in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` for (4.8) or prescribed group elements (constant,
@@ -271,10 +341,15 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     ``ξ_a^j`` ``(N, A, dim)`` the march solved for (exactly those of ``g^{j+1} = g^j τ(Δt ξ)``;
     recomputing them from ``g`` loses ``ε/(Δt|ξ|)`` to rounding). Raises
     :class:`~msvi.NewtonError` naming the node and keeping the levels computed.
+
+    The march runs ``chunk`` steps per compiled call. ``on_chunk(state)`` is called after each
+    with a :class:`MarchState` (progress reports, checkpoints); ``resume=state`` continues a
+    march from such a state (same lagrangian, grid, data and ``chunk``) instead of level 1.
     """
     g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                              as_condition(right, "a=A"), rtol, max_iter, chunk,
-                             node_of=lambda j, a: (j, a), level_name="level")
+                             node_of=lambda j, a: (j, a), level_name="level",
+                             on_chunk=on_chunk, resume=resume)
     return Solution(g, grid, "lie time stepping", res, its, info={"xi": xi})
 
 

@@ -1,6 +1,12 @@
 """Named beam scenarios: the seed's Sec. 5 example and its Fig. 5 and Fig. 8 settings, and
 two time-stepping problems (a free beam, a cantilever).
 
+Every scenario is built from a *specification*: a plain dictionary of numbers and names
+(material, section, gravity, retraction, grid, march direction and solver options, initial
+data, sides) that :func:`build` turns into a :class:`BeamScenario`. The command line reads
+the same dictionaries from TOML files (validated by :mod:`msvi.config`, documented in
+``docs/config.md``), so a built-in scenario and a config file are one thing.
+
 The seed gives geometry, steps and end data but no material. The seed scenarios use steel
 (``E = 210 GPa``, ``ν = 0.3``, ``ρ = 7850 kg/m³``) on the 1 cm square section; see
 ``docs/beam.md`` for what the scheme does with these and other materials.
@@ -8,20 +14,27 @@ The seed gives geometry, steps and end data but no material. The seed scenarios 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from collections.abc import Callable
 
 import numpy as np
 
 from ...grid import Grid
-from ...lie import lie_space_stepping, lie_time_stepping
+from ...lie import Cayley, Exponential, lie_space_stepping, lie_time_stepping, se3
 from ...solvers.solution import Solution
 from .density import Beam
 from .section import CrossSection, Material
 from .seed import seed_end_motion
-from .shapes import advance, from_strain, straight
+from .shapes import advance, from_strain
 
-__all__ = ["BeamScenario", "SCENARIOS", "scenario"]
+__all__ = ["BeamScenario", "SCENARIOS", "SPECS", "build", "scenario"]
+
+#: The rotation taking the straight beam along ``z`` to a horizontal one along ``+y``.
+HORIZONTAL = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1.0]])
+MATERIALS = {"steel": Material.steel, "aluminium": Material.aluminium,
+             "rubber": Material.rubber, "polyethylene": Material.polyethylene}
+RETRACTIONS = {"cayley": Cayley(se3), "exponential": Exponential(se3)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,6 +43,8 @@ class BeamScenario:
 
     ``direction`` is ``"space"`` (data: the slices ``g[:, 0], g[:, 1]``, natural conditions at
     ``j = 0, N``) or ``"time"`` (data: the levels ``g^0, g^1`` and the two side conditions).
+    ``options``: keyword arguments of the march (``rtol``, ``max_iter``, ``chunk``);
+    ``spec``: the specification it was built from (``None`` for one assembled by hand).
     """
 
     name: str
@@ -39,59 +54,148 @@ class BeamScenario:
     direction: str
     data: Callable[[Grid], tuple]
     sides: tuple = ("natural", "natural")
+    options: dict = dataclasses.field(default_factory=dict)
+    spec: dict | None = None
 
     def run(self, **options) -> Solution:
         first, second = self.data(self.grid)
         march = lie_space_stepping if self.direction == "space" else lie_time_stepping
         keys = ("initial", "final") if self.direction == "space" else ("left", "right")
         sides = {k: (v(first, second) if callable(v) else v) for k, v in zip(keys, self.sides)}
-        return march(self.beam.lagrangian, self.grid, first, second, **sides, **options)
+        return march(self.beam.lagrangian, self.grid, first, second, **sides,
+                     **{**self.options, **options})
 
 
-def _steel_beam(gravity=(0.0, 0.0, 0.0)) -> Beam:
-    return Beam(Material.steel(), CrossSection.square(0.01), gravity=gravity)
+def _material(spec: dict) -> Material:
+    spec = dict(spec)
+    preset = spec.pop("preset", None)
+    if preset is not None:
+        if preset not in MATERIALS:
+            raise ValueError(f"material.preset must be one of {', '.join(MATERIALS)}, "
+                             f"got {preset!r}")
+        base = MATERIALS[preset]()
+        if not spec:
+            return base
+        spec.setdefault("E", base.E)
+        spec.setdefault("rho", base.rho)
+        if "G" not in spec:
+            spec.setdefault("nu", base.nu)
+        spec.setdefault("name", preset)
+    return Material(**spec)
 
 
-def _rubber_beam(gravity=(0.0, 0.0, 0.0)) -> Beam:
-    return Beam(Material.rubber(), CrossSection.square(0.01), gravity=gravity)
+def _section(spec: dict, nu: float) -> CrossSection:
+    spec = dict(spec)
+    shape = spec.pop("shape")
+    if shape == "square":
+        return CrossSection.square(spec["side"], nu)
+    if shape == "rectangle":
+        return CrossSection.rectangle(spec["width"], spec["height"], nu)
+    if shape == "circle":
+        return CrossSection.circle(spec["radius"], nu)
+    if shape == "explicit":
+        return CrossSection(**spec)
+    raise ValueError(f"section.shape must be square, rectangle, circle or explicit, got {shape!r}")
 
 
-def _seed(name, description, N, A, dt, ds, deviation=1.0) -> BeamScenario:
-    return BeamScenario(name, description, _steel_beam(), Grid(N=N, A=A, dt=dt, ds=ds), "space",
-                        lambda grid: seed_end_motion(grid, deviation))
+def _initial(spec: dict, retraction) -> Callable[[Grid], tuple]:
+    kind = spec["kind"]
+    if kind == "seed-end-motion":
+        deviation = float(spec.get("deviation", 1.0))
+        return lambda grid: seed_end_motion(grid, deviation)
+    if kind == "shape":
+        strain = np.asarray(spec.get("strain", [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), float)
+        velocity = np.asarray(spec.get("velocity", [0.0] * 6), float)
+        horizontal = spec.get("orientation", "vertical") == "horizontal"
+
+        def data(grid: Grid):
+            g0 = from_strain(grid, strain, retraction=retraction)
+            if horizontal:
+                g0 = np.einsum("ij,ajk->aik", HORIZONTAL, g0)
+            if not velocity.any():
+                return g0, g0.copy()
+            return g0, advance(g0, velocity, grid.dt, retraction=retraction)
+
+        return data
+    raise ValueError(f"initial.kind must be seed-end-motion or shape, got {kind!r}")
 
 
-def _free_beam(grid: Grid):
-    g0 = from_strain(grid, [2.0, 0.0, 1.0, 0.0, 0.0, 1.0])
-    return g0, advance(g0, [0.0, 0.0, 3.0, 0.1, 0.0, 0.0], grid.dt)
+def _side(name: str):
+    if name == "natural":
+        return "natural"
+    if name == "clamped-first":   # the node a = 0 held where it starts
+        return lambda g0, g1: g0[0]
+    if name == "clamped-last":
+        return lambda g0, g1: g0[-1]
+    raise ValueError(f"side must be natural or clamped, got {name!r}")
 
 
-def _cantilever(grid: Grid):
-    g0 = straight(grid)
-    g0 = np.einsum("ij,ajk->aik", np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0],
-                                            [0, 0, 0, 1.0]]), g0)  # horizontal, along +y
-    return g0, g0.copy()
+def build(spec: dict) -> BeamScenario:
+    """The scenario of a specification (see ``docs/config.md`` for every key and unit)."""
+    spec = copy.deepcopy(spec)
+    material = _material(spec["material"])
+    section = _section(spec["section"], material.nu)
+    retraction = RETRACTIONS[spec.get("retraction", "cayley")]
+    beam = Beam(material, section, gravity=tuple(spec.get("gravity", (0.0, 0.0, 0.0))),
+                retraction=retraction)
+    grid = Grid(**spec["grid"])
+    march = dict(spec.get("march", {}))
+    direction = march.pop("direction", "time")
+    sides = spec.get("sides", {})
+    if direction == "space":
+        pair = (sides.get("initial", "natural"), sides.get("final", "natural"))
+        if pair != ("natural", "natural"):
+            raise ValueError(f"space stepping takes natural sides at j = 0, N, got {pair}")
+        sides_t = ("natural", "natural")
+    else:
+        left, right = sides.get("left", "natural"), sides.get("right", "natural")
+        sides_t = (_side("clamped-first" if left == "clamped" else left),
+                   _side("clamped-last" if right == "clamped" else right))
+    return BeamScenario(spec["name"], spec.get("description", ""), beam, grid, direction,
+                        _initial(spec["initial"], retraction), sides_t, march, spec)
 
 
-SCENARIOS: dict[str, BeamScenario] = {
-    s.name: s for s in [
-        _seed("seed-beam", "Sec. 5: L = 0.8 m, 1 cm square, T = 2 s, ds = 0.02, dt = 0.04, space "
-              "stepping from the seed's end motion and strain", 50, 40, 0.04, 0.02),
-        _seed("seed-beam-long", "as seed-beam with t^N = 150 dt (Fig. 5)", 150, 40, 0.04, 0.02),
-        _seed("seed-fig8-L3", "Fig. 8 left: ds = 0.01, dt = 0.1105, L = 3 m", 18, 300, 0.1105, 0.01),
-        _seed("seed-fig8-L6", "Fig. 8 right: ds = 0.02, dt = 0.2291047, L = 6 m", 9, 300,
-              0.2291047, 0.02),
-        _seed("seed-beam-gentle", "seed-beam with 1% of the non-rigid part of the end motion: a "
-              "setting that completes", 50, 40, 0.04, 0.02, deviation=0.01),
-        BeamScenario("free-beam", "rubber beam, free ends, no gravity, released bent and twisted "
-                     "with a spin; dt = 1e-4, 2000 steps", _rubber_beam(),
-                     Grid(N=2000, A=40, dt=1e-4, ds=0.02), "time", _free_beam),
-        BeamScenario("cantilever", "horizontal rubber cantilever clamped at s = 0, falling under "
-                     "gravity from rest; dt = 1e-4, 3000 steps", _rubber_beam((0.0, 0.0, -9.81)),
-                     Grid(N=3000, A=40, dt=1e-4, ds=0.02), "time", _cantilever,
-                     sides=(lambda g0, g1: g0[0], "natural")),
-    ]
-}
+def _seed_spec(name, description, N, A, dt, ds, deviation=1.0) -> dict:
+    return {"name": name, "description": description, "model": "beam",
+            "material": {"preset": "steel"}, "section": {"shape": "square", "side": 0.01},
+            "gravity": [0.0, 0.0, 0.0], "retraction": "cayley",
+            "grid": {"N": N, "A": A, "dt": dt, "ds": ds},
+            "march": {"direction": "space"},
+            "initial": {"kind": "seed-end-motion", "deviation": deviation},
+            "sides": {"initial": "natural", "final": "natural"}}
+
+
+def _rubber_spec(name, description, N, A, dt, ds, initial, sides, gravity) -> dict:
+    return {"name": name, "description": description, "model": "beam",
+            "material": {"preset": "rubber"}, "section": {"shape": "square", "side": 0.01},
+            "gravity": list(gravity), "retraction": "cayley",
+            "grid": {"N": N, "A": A, "dt": dt, "ds": ds},
+            "march": {"direction": "time", "chunk": 256}, "initial": initial, "sides": sides}
+
+
+SPECS: dict[str, dict] = {s["name"]: s for s in [
+    _seed_spec("seed-beam", "Sec. 5: L = 0.8 m, 1 cm square, T = 2 s, ds = 0.02, dt = 0.04, "
+               "space stepping from the seed's end motion and strain", 50, 40, 0.04, 0.02),
+    _seed_spec("seed-beam-long", "as seed-beam with t^N = 150 dt (Fig. 5)", 150, 40, 0.04, 0.02),
+    _seed_spec("seed-fig8-L3", "Fig. 8 left: ds = 0.01, dt = 0.1105, L = 3 m", 18, 300, 0.1105,
+               0.01),
+    _seed_spec("seed-fig8-L6", "Fig. 8 right: ds = 0.02, dt = 0.2291047, L = 6 m", 9, 300,
+               0.2291047, 0.02),
+    _seed_spec("seed-beam-gentle", "seed-beam with 1% of the non-rigid part of the end motion: "
+               "a setting that completes", 50, 40, 0.04, 0.02, deviation=0.01),
+    _rubber_spec("free-beam", "rubber beam, free ends, no gravity, released bent and twisted "
+                 "with a spin; dt = 1e-4, 2000 steps", 2000, 40, 1e-4, 0.02,
+                 {"kind": "shape", "strain": [2.0, 0.0, 1.0, 0.0, 0.0, 1.0],
+                  "velocity": [0.0, 0.0, 3.0, 0.1, 0.0, 0.0], "orientation": "vertical"},
+                 {"left": "natural", "right": "natural"}, (0.0, 0.0, 0.0)),
+    _rubber_spec("cantilever", "horizontal rubber cantilever clamped at s = 0, falling under "
+                 "gravity from rest; dt = 1e-4, 3000 steps", 3000, 40, 1e-4, 0.02,
+                 {"kind": "shape", "strain": [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+                  "velocity": [0.0] * 6, "orientation": "horizontal"},
+                 {"left": "clamped", "right": "natural"}, (0.0, 0.0, -9.81)),
+]}
+
+SCENARIOS: dict[str, BeamScenario] = {name: build(spec) for name, spec in SPECS.items()}
 
 
 def scenario(name: str) -> BeamScenario:

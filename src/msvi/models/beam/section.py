@@ -47,8 +47,8 @@ class Material:
                              f"got nu={self.nu!r}, G={self.G!r}")
         if self.nu is not None:
             nu = float(self.nu)
-            if not -1.0 < nu < 0.5:
-                raise ValueError(f"Poisson's ratio must satisfy -1 < nu < 0.5, got nu={self.nu!r}")
+            if not -1.0 < nu <= 0.5:
+                raise ValueError(f"Poisson's ratio must satisfy -1 < nu <= 0.5, got nu={self.nu!r}")
             object.__setattr__(self, "nu", nu)
             object.__setattr__(self, "G", self.E / (2.0 * (1.0 + nu)))
         else:
