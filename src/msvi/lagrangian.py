@@ -1,12 +1,14 @@
 """Discrete Lagrangian densities on vector-space fibers ``M = R^F`` (Sec. 3.1.1).
 
-A density is one JAX function of the values at the vertices of a cell, here the triangle
+A density is one JAX function of the values at the vertices of a cell, e.g. the triangle
 ``Δ_a^j = ((j,a), (j+1,a), (j,a+1))``:
 
     L_d(y0, y1, y2, dt, ds)              autonomous density
     L_d(y0, y1, y2, dt, ds, j, a)        explicit dependence on the cell (explicit=True)
 
-with ``y0 = φ_a^j``, ``y1 = φ_a^{j+1}``, ``y2 = φ_{a+1}^j``, each of the fiber shape ``F``. The
+with ``y0 = φ_a^j``, ``y1 = φ_a^{j+1}``, ``y2 = φ_{a+1}^j``, each of the fiber shape ``F``; on
+the rectangle (:data:`msvi.grid.RECTANGLE`) a fourth value ``y3 = φ_{a+1}^{j+1}`` follows
+(:mod:`msvi.quadrature` builds both kinds from a continuous Lagrangian). The
 value approximates ``∫_{□_a^j} L(φ, ∂_t φ, ∂_s φ) dt ds``, so a density usually carries the factor
 ``dt*ds``. Its partial derivatives ``D_1, D_2, D_3`` in (3.2) come from automatic
 differentiation, vectorized over all cells of a grid.
@@ -118,22 +120,35 @@ class DiscreteLagrangian:
     def _make_transposed(self) -> DiscreteLagrangian:
         """The density seen by the space evolution: time and space exchanged (Sec. 3.2.2).
 
-        With ``(j', a') = (a, j)`` the triangle ``((j,a),(j+1,a),(j,a+1))`` becomes
-        ``((j',a'),(j',a'+1),(j'+1,a'))``: the same triangle with its vertices 2 and 3
-        exchanged. So space stepping for ``L_d`` is time stepping for
-        ``L'_d(y0, y1, y2; dt', ds', j', a') = L_d(y0, y2, y1; ds', dt', a', j')``.
+        With ``(j', a') = (a, j)`` the vertex at offset ``(dj, da)`` sits at ``(da, dj)``. For
+        a cell whose set of offsets is symmetric (the triangle and the rectangle) the
+        transposed density lives on the same cell, with the vertices permuted:
+        ``L'_d(y'_0..y'_{n-1}; dt', ds', j', a') = L_d(y'_{π(0)}..y'_{π(n-1)}; ds', dt', a', j')``
+        where ``π(k)`` is the vertex of the cell at the offset ``(da_k, dj_k)``.
+
+        * triangle ``((0,0),(1,0),(0,1))``: ``π = (0, 2, 1)``, vertices 2 and 3 exchanged,
+          ``L'_d(y0, y1, y2) = L_d(y0, y2, y1)``;
+        * rectangle ``((0,0),(1,0),(0,1),(1,1))``: ``π = (0, 2, 1, 3)``,
+          ``L'_d(y0, y1, y2, y3) = L_d(y0, y2, y1, y3)``.
         """
-        if self.cell is not TRIANGLE:
-            raise NotImplementedError(f"transposition of {self.cell.name} densities")
+        offsets = self.cell.offsets
+        swapped_offsets = [(da, dj) for dj, da in offsets]
+        if sorted(swapped_offsets) != sorted(offsets):
+            raise NotImplementedError(
+                f"transposition of {self.cell.name} densities: the cell {offsets} is not "
+                f"symmetric under (dj, da) -> (da, dj)")
+        perm = tuple(offsets.index(o) for o in swapped_offsets)
         density, explicit = self.density, self.explicit
         if explicit:
-            def swapped(y0, y1, y2, dt, ds, j, a):
-                return density(y0, y2, y1, ds, dt, a, j)
+            def swapped(*args):
+                *ys, dt, ds, j, a = args
+                return density(*(ys[p] for p in perm), ds, dt, a, j)
         else:
-            def swapped(y0, y1, y2, dt, ds):
-                return density(y0, y2, y1, ds, dt)
+            def swapped(*args):
+                *ys, dt, ds = args
+                return density(*(ys[p] for p in perm), ds, dt)
         return DiscreteLagrangian(
-            swapped, self.fiber_shape, cell=TRIANGLE, explicit=explicit, split=self.split,
+            swapped, self.fiber_shape, cell=self.cell, explicit=explicit, split=self.split,
             name=f"{self.name} (transposed)",
         )
 

@@ -18,16 +18,20 @@ def _mass(mass: float) -> float:
     return mass
 
 
-def klein_gordon(c: float = 1.0, mass: float = 1.0) -> DiscreteLagrangian:
-    """Triangle density of ``½ φ_t² - ½ c² φ_s² - ½ m² φ²``."""
+def klein_gordon(c: float = 1.0, mass: float = 1.0,
+                 quadrature: str = "triangle") -> DiscreteLagrangian:
+    """Density of ``½ φ_t² - ½ c² φ_s² - ½ m² φ²`` by ``quadrature`` (triangle, trapezoidal
+    or midpoint; :mod:`msvi.quadrature`)."""
     m2 = _mass(mass) ** 2
     return scalar_field_density(c, lambda y: 0.5 * m2 * y**2,
-                                name=f"klein-gordon(c={c:g}, m={mass:g})")
+                                name=f"klein-gordon(c={c:g}, m={mass:g})", quadrature=quadrature)
 
 
-def klein_gordon_energy(phi, grid: Grid, c: float = 1.0, mass: float = 1.0) -> np.ndarray:
+def klein_gordon_energy(phi, grid: Grid, c: float = 1.0, mass: float = 1.0,
+                        quadrature: str = "triangle") -> np.ndarray:
+    """The discrete energy (:func:`~msvi.models.scalar_field.scalar_field_energy`)."""
     m2 = _mass(mass) ** 2
-    return scalar_field_energy(phi, grid, c, lambda y: 0.5 * m2 * y**2)
+    return scalar_field_energy(phi, grid, c, lambda y: 0.5 * m2 * y**2, quadrature)
 
 
 def plane_wave(k: float, c: float = 1.0, mass: float = 1.0, amplitude: float = 1.0):

@@ -16,13 +16,15 @@ def _potential(y):
     return 1.0 - jnp.cos(y)
 
 
-def sine_gordon() -> DiscreteLagrangian:
-    """Triangle density of ``½ φ_t² - ½ φ_s² - (1 - cos φ)``."""
-    return scalar_field_density(1.0, _potential, name="sine-gordon")
+def sine_gordon(quadrature: str = "triangle") -> DiscreteLagrangian:
+    """Density of ``½ φ_t² - ½ φ_s² - (1 - cos φ)`` by ``quadrature`` (triangle,
+    trapezoidal or midpoint; :mod:`msvi.quadrature`)."""
+    return scalar_field_density(1.0, _potential, name="sine-gordon", quadrature=quadrature)
 
 
-def sine_gordon_energy(phi, grid: Grid) -> np.ndarray:
-    return scalar_field_energy(phi, grid, 1.0, _potential)
+def sine_gordon_energy(phi, grid: Grid, quadrature: str = "triangle") -> np.ndarray:
+    """The discrete energy (:func:`~msvi.models.scalar_field.scalar_field_energy`)."""
+    return scalar_field_energy(phi, grid, 1.0, _potential, quadrature)
 
 
 def kink(velocity: float = 0.0, position: float = 0.0):

@@ -18,14 +18,15 @@ def _zero(y):
     return 0.0 * y
 
 
-def wave(c: float = 1.0) -> DiscreteLagrangian:
-    """Triangle density of ``½ φ_t² - ½ c² φ_s²``; its DCEL is the leapfrog scheme."""
-    return scalar_field_density(c, _zero, name=f"wave(c={c:g})")
+def wave(c: float = 1.0, quadrature: str = "triangle") -> DiscreteLagrangian:
+    """Density of ``½ φ_t² - ½ c² φ_s²`` by ``quadrature``; on the triangle its DCEL is the
+    leapfrog scheme."""
+    return scalar_field_density(c, _zero, name=f"wave(c={c:g})", quadrature=quadrature)
 
 
-def wave_energy(phi, grid: Grid, c: float = 1.0) -> np.ndarray:
+def wave_energy(phi, grid: Grid, c: float = 1.0, quadrature: str = "triangle") -> np.ndarray:
     """The discrete energy of :func:`~msvi.models.scalar_field.scalar_field_energy`, ``V = 0``."""
-    return scalar_field_energy(phi, grid, c, _zero)
+    return scalar_field_energy(phi, grid, c, _zero, quadrature)
 
 
 def dalembert(right: Callable, left: Callable, c: float = 1.0) -> Callable:

@@ -1,4 +1,10 @@
-"""The evolution march of the triangle scheme, written once in the time-stepping frame.
+"""The evolution marches, written once in the time-stepping frame, for every kind of cell.
+
+The driver (chunks of compiled steps, failure reports, the whole march as one JAX program)
+is shared; the step depends on the cell. Rectangle cells take the implicit level step of
+:mod:`msvi.solvers.level_step` (a block-tridiagonal Newton solve for the whole next level).
+The triangle step follows.
+
 
 At step ``j`` the levels ``φ^{j-1}, φ^j`` are known and the DCEL (3.4) at the nodes
 ``(j, a)`` is solved for ``u_a = φ_a^{j+1}``:
@@ -39,6 +45,7 @@ from ..errors import march_failure
 from ..grid import TRIANGLE, Grid
 from ..lagrangian import DiscreteLagrangian
 from .boundary import Natural, prescribed_values
+from .level_step import covers_both_levels, level_step
 from .newton import newton, newton_blocks
 
 __all__ = ["MarchResult", "flow", "march", "plan_for"]
@@ -74,7 +81,15 @@ def _node_partials(plan: _Plan):
 
 
 def _step(plan: _Plan, prev, cur, j, left_vals, right_vals, details: bool = False):
-    """One step of the march: ``(φ^{j-1}, φ^j) -> (φ_A^j corrected, φ^{j+1})`` and diagnostics."""
+    """One step of the march: ``(φ^{j-1}, φ^j) -> (φ_A^j corrected, φ^{j+1})`` and diagnostics
+    (with ``details``: whether each equation converged and its relative residual)."""
+    if plan.lagrangian.cell is not TRIANGLE:
+        return level_step(plan, prev, cur, j, left_vals, right_vals, details)
+    return _triangle_step(plan, prev, cur, j, left_vals, right_vals, details)
+
+
+def _triangle_step(plan: _Plan, prev, cur, j, left_vals, right_vals, details: bool = False):
+    """The triangle step: node by node (split) or swept in ``a`` (see the module docstring)."""
     D1, D2, D3 = _node_partials(plan)
     A = plan.grid.A
     rtol, max_iter = plan.rtol, plan.max_iter
@@ -222,7 +237,7 @@ def march(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left, right, *
                                 phi[: j + 1].copy())
         if count < chunk:
             break
-    if isinstance(right, Natural):
+    if isinstance(right, Natural) and lagrangian.cell is TRIANGLE:
         # φ_A^N lies in no triangle: complete the parallelogram of the last cell.
         phi[N, -1] = phi[N, -2] + phi[N - 1, -1] - phi[N - 1, -2]
     return MarchResult(phi, residual, iterations)
@@ -245,7 +260,7 @@ def flow(plan: _Plan, phi0, phi1, left_vals, right_vals):
     _, (v, nxt, ok, rel) = jax.lax.scan(body, (phi0, phi1), jnp.arange(1, N))
     phi = jnp.concatenate([phi0[None], phi1[None], nxt], axis=0)
     phi = phi.at[1:N, -1].set(v)
-    if plan.right_natural:
+    if plan.right_natural and plan.lagrangian.cell is TRIANGLE:
         phi = phi.at[N, -1].set(phi[N, -2] + phi[N - 1, -1] - phi[N - 1, -2])
     return phi, jnp.all(ok), jnp.max(rel)
 
@@ -253,8 +268,9 @@ def flow(plan: _Plan, phi0, phi1, left_vals, right_vals):
 def plan_for(lagrangian: DiscreteLagrangian, grid: Grid, left, right, rtol: float,
              max_iter: int):
     """The static plan of a march and its side values ``(n+1, m)`` (zeros on natural sides)."""
-    if lagrangian.cell is not TRIANGLE:
-        raise NotImplementedError(f"evolution solvers for {lagrangian.cell.name} cells")
+    if lagrangian.cell is not TRIANGLE and not covers_both_levels(lagrangian.cell):
+        raise NotImplementedError(f"evolution solvers for {lagrangian.cell.name} cells "
+                                  f"{lagrangian.cell.offsets}")
     N, m = grid.N, lagrangian.fiber_size
     values = []
     for cond, side in ((left, "a=0"), (right, "a=A")):

@@ -1,0 +1,154 @@
+"""Banded (block-tridiagonal) nonlinear systems: one Newton solve for a whole level.
+
+The implicit marches of the rectangle cells solve at each step a system ``E(u) = 0`` in the
+unknowns ``u = (u_0, ..., u_{n-1})``, ``u_a ∈ R^d``, in which the equation ``E_a`` depends on
+``u_{a-1}, u_a, u_{a+1}`` only. Its Jacobian is block tridiagonal,
+
+    J = tridiag(L_a, D_a, U_a),   L_a = ∂E_a/∂u_{a-1},  D_a = ∂E_a/∂u_a,  U_a = ∂E_a/∂u_{a+1},
+
+each block ``d x d``. It is obtained from ``3 d`` forward-mode products (*colored* JVPs): the
+seed of color ``c ∈ {0, 1, 2}`` and component ``k`` is ``e_k`` at every node ``a ≡ c (mod 3)``;
+two nodes of one color are never neighbours of the same row, so the product's row ``a``
+holds exactly the column ``k`` of the block ``∂E_a/∂u_{a'}`` with ``a' ≡ c``. The Newton
+correction solves ``J δ = E`` by the block Thomas algorithm (block LU without pivoting
+between blocks, a ``lax.scan`` forward and back), or, for ``d = 1``, by
+``jax.lax.linalg.tridiagonal_solve`` (LAPACK ``gtsv``). The cost is ``O(n d^3)``, not the
+``O(n^3 d^3)`` of a dense solve.
+
+The convergence test and the relative residual are those of :mod:`msvi.solvers.newton`, row
+by row: row ``a`` has converged when ``|E_a| <= rtol S_a + 4 ε |J_a| |u|_a``, with ``|J_a|``
+the largest absolute row sum of the blocks of row ``a`` and ``|u|_a`` the largest value of
+``u_{a-1}, u_a, u_{a+1}``; iteration stops when every row has converged, and the correction
+computed at the converged iterate is still applied. A non-finite correction stops the
+iteration at the last finite iterate (the rows not converged there are reported as failed).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+__all__ = ["BandedResult", "block_tridiagonal_solve", "banded_jacobian", "newton_banded"]
+
+_EPS = float(jnp.finfo(jnp.float64).eps)
+
+
+def block_tridiagonal_solve(lower: jax.Array, diag: jax.Array, upper: jax.Array,
+                            rhs: jax.Array) -> jax.Array:
+    """Solve ``L_a x_{a-1} + D_a x_a + U_a x_{a+1} = r_a``, ``a = 0..n-1``.
+
+    Args:
+        lower, diag, upper: the blocks, each ``(n, d, d)``; ``lower[0]`` and ``upper[n-1]``
+            are ignored.
+        rhs: ``(n, d)``.
+
+    Returns:
+        ``x: (n, d)``. Block LU without pivoting between blocks (the forward sweep
+        ``C_a = (D_a - L_a C_{a-1})^{-1} U_a``, ``y_a = (D_a - L_a C_{a-1})^{-1}(r_a - L_a y_{a-1})``,
+        then ``x_a = y_a - C_a x_{a+1}``); stable for the block diagonally dominant matrices
+        of the marches (the inertia term dominates). Differentiable and jit-able.
+    """
+    n, d = rhs.shape
+    if d == 1:
+        dl = lower[:, 0, 0].at[0].set(0.0)
+        du = upper[:, 0, 0].at[-1].set(0.0)
+        return jax.lax.linalg.tridiagonal_solve(dl, diag[:, 0, 0], du, rhs)
+    lower = lower.at[0].set(0.0)
+    upper = upper.at[-1].set(0.0)
+
+    def forward(carry, blocks):
+        c_prev, y_prev = carry
+        low, dia, up, r = blocks
+        pivot = dia - low @ c_prev
+        sol = jnp.linalg.solve(pivot, jnp.concatenate([up, (r - low @ y_prev)[:, None]], axis=1))
+        c, y = sol[:, :d], sol[:, d]
+        return (c, y), (c, y)
+
+    init = (jnp.zeros((d, d), rhs.dtype), jnp.zeros((d,), rhs.dtype))
+    _, (c, y) = jax.lax.scan(forward, init, (lower, diag, upper, rhs))
+
+    def backward(x_next, blocks):
+        c_a, y_a = blocks
+        x = y_a - c_a @ x_next
+        return x, x
+
+    _, x = jax.lax.scan(backward, jnp.zeros((d,), rhs.dtype), (c, y), reverse=True)
+    return x
+
+
+def banded_jacobian(linear: Callable[[jax.Array], jax.Array], n: int, d: int):
+    """The blocks ``(L, D, U)``, each ``(n, d, d)``, of the block-tridiagonal linear map
+    ``linear: (n, d) -> (n, d)`` (a JVP), from ``3 d`` colored products."""
+    color = jnp.arange(n) % 3
+    seeds = (color[None, None, :, None] == jnp.arange(3)[:, None, None, None]) & (
+        jnp.arange(d)[None, :, None, None] == jnp.arange(d)[None, None, None, :])
+    seeds = seeds.astype(jnp.float64).reshape(3 * d, n, d)      # [c*d + k, a, l] = e_k at a ≡ c
+    prods = jax.vmap(linear)(seeds).reshape(3, d, n, d)          # [c, k, a, l] = ∂E_al/∂u_a'k
+    prods = jnp.transpose(prods, (0, 2, 3, 1))                   # [c, a, l, k]
+    a = jnp.arange(n)
+    diag = prods[a % 3, a]
+    lower = prods[(a - 1) % 3, a]
+    upper = prods[(a + 1) % 3, a]
+    return lower, diag, upper
+
+
+class BandedResult(NamedTuple):
+    z: jax.Array           # (n, d) the last iterate
+    converged: jax.Array   # (n,) bool, row by row
+    residual: jax.Array    # (n,) relative residual of each row at its last test
+    iterations: jax.Array  # () residual evaluations
+
+
+def newton_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax.Array,
+                  rtol: float, max_iter: int) -> BandedResult:
+    """Newton's method for a block-tridiagonal system ``E(z) = 0``, ``z: (n, d)``.
+
+    ``equation(z)`` returns ``(E: (n, d), S: (n,))``, the rows and their scales; ``E_a`` may
+    depend on ``z_{a-1}, z_a, z_{a+1}`` only (this is not checked: a wider coupling gives a
+    wrong Jacobian and a Newton failure, not a wrong answer). The Jacobian comes from one
+    linearization and ``3 d`` colored JVPs (:func:`banded_jacobian`), the correction from
+    :func:`block_tridiagonal_solve`.
+    """
+    n, d = z0.shape
+
+    def body(state):
+        z, it, _, _, _ = state
+        e, linear, s = _linearize(equation, z)
+        lower, diag, upper = banded_jacobian(linear, n, d)
+        err = jnp.max(jnp.abs(e), axis=1)
+        rows = jnp.sum(jnp.abs(diag), axis=2) + jnp.sum(jnp.abs(lower.at[0].set(0.0)), axis=2) \
+            + jnp.sum(jnp.abs(upper.at[-1].set(0.0)), axis=2)
+        size = jnp.max(jnp.abs(z), axis=1)
+        near = jnp.maximum(size, jnp.maximum(jnp.roll(size, 1).at[0].set(0.0),
+                                             jnp.roll(size, -1).at[-1].set(0.0)))
+        floor = 4.0 * _EPS * jnp.max(rows, axis=1) * near
+        done = err <= rtol * s + floor
+        denom = s + floor / rtol
+        rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
+        step = block_tridiagonal_solve(lower, diag, upper, e)
+        # a non-finite correction (a singular Jacobian, an overflow) ends the iteration at
+        # the last finite iterate, whose residuals then name the rows that failed
+        finite = jnp.all(jnp.isfinite(step))
+        return jnp.where(finite, z - step, z), it + 1, done, rel, ~finite
+
+    def cond(state):
+        _, it, done, _, stuck = state
+        return jnp.logical_and(jnp.logical_and(~jnp.all(done), it < max_iter), ~stuck)
+
+    init = (z0, jnp.asarray(0), jnp.zeros(n, dtype=bool), jnp.full(n, jnp.inf),
+            jnp.asarray(False))
+    z, it, done, rel, _ = jax.lax.while_loop(cond, body, init)
+    return BandedResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it)
+
+
+def _linearize(equation, z):
+    """``(E(z), v -> ∂E(z)·v, S(z))`` from one linearization of ``equation``."""
+    (e, s), lin = jax.linearize(equation, z)
+
+    def linear(v):
+        return lin(v)[0]
+
+    return e, linear, s

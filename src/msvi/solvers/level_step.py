@@ -1,0 +1,106 @@
+"""One step of the march of a rectangle cell: the whole next level at once.
+
+For the rectangle ``□_a^j = ((j,a), (j+1,a), (j,a+1), (j+1,a+1))`` with vertex partials
+``D_1..D_4`` (in that order), the coefficient of ``δφ_a^j`` in (3.2) is
+
+    R_a^j = D_1 L_a^j + D_2 L_a^{j-1} + D_3 L_{a-1}^j + D_4 L_{a-1}^{j-1},
+
+the DCEL (3.4) of the rectangle at interior nodes, and with the absent cells dropped:
+
+* ``a = 0``: ``D_1 L_0^j + D_2 L_0^{j-1} = 0``; ``a = A``: ``D_3 L_{A-1}^j + D_4 L_{A-1}^{j-1} = 0``
+  (zero traction (3.5));
+* ``j = 0``: ``D_1 L_a^0 + D_3 L_{a-1}^0 = 0``; ``j = N``: ``D_2 L_a^{N-1} + D_4 L_{a-1}^{N-1} = 0``
+  (zero momentum (3.6)).
+
+At step ``j`` the levels ``φ^{j-1}, φ^j`` are known and the unknowns are the whole level
+``u = φ^{j+1}``; the equations are the rows ``R_a^j``, ``a = 0..A``, each natural (the rows
+above at ``a = 0, A``) or replaced by ``u_a = b_a^{j+1}`` on a prescribed side. ``R_a^j``
+involves ``u_{a-1}, u_a, u_{a+1}`` (through the cells ``(j, a-1)`` and ``(j, a)``), so the step
+is a block-tridiagonal nonlinear system, solved by :func:`~msvi.solvers.banded.newton_banded`.
+Unlike the triangle, the natural rows at ``a = 0, A`` are equations for level ``j+1``, so a
+natural side needs no correction of level ``j``.
+
+The rows are assembled from the cell partials by the cell's offsets (vertices with
+``dj = 0`` of the cells of strip ``j``, vertices with ``dj = 1`` of strip ``j-1``), so this
+step serves any cell whose vertices cover the four corners of the unit square.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from .banded import newton_banded
+
+__all__ = ["level_step", "covers_both_levels"]
+
+
+def covers_both_levels(cell) -> bool:
+    """Whether the cell has a vertex at each of ``(0,0), (1,0), (0,1), (1,1)`` and no other,
+    the cells this step serves."""
+    return sorted(cell.offsets) == [(0, 0), (0, 1), (1, 0), (1, 1)]
+
+
+def _strip_partials(plan):
+    """``(low, high, j) -> [D_k L_a^j for a = 0..A-1]``, each ``(A, m)``, for the cells of
+    the strip between the levels ``low = φ^j`` and ``high = φ^{j+1}``."""
+    f = plan.lagrangian.flat()
+    dt, ds = plan.grid.dt, plan.grid.ds
+    offsets = plan.lagrangian.cell.offsets
+    n = len(offsets)
+    A = plan.grid.A
+    grad = jax.grad(f, argnums=tuple(range(n)))
+    cells = jax.vmap(lambda *args: grad(*args[:n], dt, ds, *args[n:]),
+                     in_axes=(0,) * n + (None, 0))
+
+    def strip(low, high, j):
+        levels = (low, high)
+        values = [levels[dj][da : da + A] for dj, da in offsets]
+        return cells(*values, j, jnp.arange(A))
+
+    return strip
+
+
+def _scatter(terms, offsets, which: int, A: int):
+    """``Σ_{k: dj_k = which} terms_k`` placed at the rows ``a + da_k``, with the scale."""
+    rows = scale = 0.0
+    for term, (dj, da) in zip(terms, offsets, strict=True):
+        if dj == which:
+            pad = [(da, 1 - da), (0, 0)]
+            rows = rows + jnp.pad(term, pad)
+            scale = scale + jnp.pad(jnp.abs(term), pad)
+    return rows, scale
+
+
+def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False):
+    """``(φ^{j-1}, φ^j) -> (φ_A^j, φ^{j+1})`` and diagnostics, as the triangle step returns
+    them (``φ_A^j`` is unchanged here)."""
+    A = plan.grid.A
+    offsets = plan.lagrangian.cell.offsets
+    strip = _strip_partials(plan)
+    known, known_scale = _scatter(strip(prev, cur, j - 1), offsets, 1, A)   # from strip j-1
+    fixed = jnp.zeros(A + 1, dtype=bool)
+    target = jnp.zeros_like(cur)
+    if not plan.left_natural:
+        fixed = fixed.at[0].set(True)
+        target = target.at[0].set(left_vals[j + 1])
+    if not plan.right_natural:
+        fixed = fixed.at[A].set(True)
+        target = target.at[A].set(right_vals[j + 1])
+    fixed_col = fixed[:, None]
+
+    def equation(u):
+        # the prescribed values enter the other rows as constants: the prescribed rows
+        # u_a - b_a decouple from the system and are solved exactly
+        rows, scale = _scatter(strip(cur, jnp.where(fixed_col, target, u), j), offsets, 0, A)
+        rows = rows + known
+        scale = jnp.max(scale + known_scale, axis=1)
+        return jnp.where(fixed_col, u - target, rows), jnp.where(fixed, 0.0, scale)
+
+    guess = jnp.where(fixed_col, target, 2.0 * cur - prev)
+    res = newton_banded(equation, guess, plan.rtol, plan.max_iter)
+    ok = res.converged | fixed
+    rel = jnp.where(fixed, 0.0, res.residual)
+    if details:
+        return ok, rel
+    return cur[A], res.z, jnp.all(ok), jnp.max(rel), res.iterations
