@@ -4,152 +4,12 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from pathlib import Path
 
 import click
 import numpy as np
 
 from . import __version__
-
-SCALAR_SCENARIOS = {
-    "sine-gordon-kink": "sine-Gordon kink, v = 0.5, on [-10, 10] with its exact ends, "
-                        "time stepping to T = 10",
-    "wave": "linear wave at c dt = ds against d'Alembert's solution",
-}
-
-
-def _all_scenarios() -> dict[str, str]:
-    from .models.beam.scenarios import SCENARIOS as BEAM
-
-    return {**{name: sc.description for name, sc in BEAM.items()}, **SCALAR_SCENARIOS}
-
-
-def _write_json(path: Path, data: dict) -> None:
-    from .io.atomic import atomic_write
-
-    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2) + "\n"))
-
-
-def _partial_beam_solution(scenario, err):
-    """What a failed beam march computed, as a Solution on the shorter grid (or None)."""
-    import dataclasses
-
-    from .solvers.solution import Solution
-
-    g = err.phi
-    grid = scenario.grid
-    if scenario.direction == "space":
-        done = g.shape[1] - 1
-        if done < 2:
-            return None
-        short = dataclasses.replace(grid, A=done)
-    else:
-        done = g.shape[0] - 1
-        if done < 2:
-            return None
-        short = dataclasses.replace(grid, N=done)
-    return Solution(g, short, f"lie {scenario.direction} stepping (stopped)", np.zeros(0),
-                    np.zeros(0, dtype=int))
-
-
-def _beam_figures(beam, solution) -> dict:
-    from .grid import TRIANGLE
-    from .lie import lie_momentum_maps
-    from .models.beam import momentum_maps, space_energy, strain_range, time_energy
-    from .structure.momentum import rectangle_sum
-
-    grid, g = solution.grid, solution.phi
-    xi, eta = solution.info.get("xi"), solution.info.get("eta")
-    JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=xi, eta=eta)
-    value, scale = rectangle_sum(lie_momentum_maps(beam.lagrangian, grid, g, xi=xi, eta=eta),
-                                 TRIANGLE, grid)
-    space = solution.method.startswith("lie space")
-    J, Js, E = (JN, sn, space_energy(beam, grid, g)) if space else (JL, sl, time_energy(beam, grid, g))
-    return {
-        "momentum_map": "J_N" if space else "J_L",
-        "momentum_map_drift": float(np.abs(J - J[0]).max() / np.abs(Js).max()),
-        "energy": "E_N" if space else "E_L",
-        "energy_relative_variation": float(np.ptp(E) / max(abs(E[0]), 1e-300)),
-        "noether_residual": float(np.abs(np.asarray(value)).max() / np.abs(np.asarray(scale)).max()),
-        "largest_strain": strain_range(beam, grid, g),
-    }
-
-
-def _run_beam(name: str, out: Path) -> int:
-    from . import NewtonError
-    from .io.paraview import write_paraview
-    from .io.results import beam_dataset, write_netcdf
-    from .models.beam.scenarios import SCENARIOS
-    from .plots import plot_all
-
-    scenario = SCENARIOS[name]
-    start = time.perf_counter()
-    summary = {"scenario": name, "description": scenario.description, "status": "ok",
-               "material": scenario.beam.material.name, "section": scenario.beam.section.name,
-               "N": scenario.grid.N, "A": scenario.grid.A, "dt": scenario.grid.dt,
-               "ds": scenario.grid.ds}
-    try:
-        solution = scenario.run()
-    except NewtonError as err:
-        summary.update(status="failed", failure={"node": list(err.node),
-                                                  "residual": err.residual, "message": str(err)})
-        solution = _partial_beam_solution(scenario, err)
-    summary["wall_time_s"] = time.perf_counter() - start
-    out.mkdir(parents=True, exist_ok=True)
-    if solution is not None:
-        summary.update(_beam_figures(scenario.beam, solution))
-        config = {"scenario": name, "N": scenario.grid.N, "A": scenario.grid.A,
-                  "dt": scenario.grid.dt, "ds": scenario.grid.ds}
-        ds = beam_dataset(scenario.beam, solution, config=config)
-        write_netcdf(ds, out / "solution.nc")
-        plot_all(ds, out)
-        write_paraview(ds, out / "paraview", stride=max(1, solution.grid.N // 50))
-    _write_json(out / "summary.json", summary)
-    for key, value in summary.items():
-        if key in ("failure", "largest_strain", "description"):
-            continue
-        click.echo(f"{key:28s} {value:.6g}" if isinstance(value, float) else f"{key:28s} {value}")
-    if "largest_strain" in summary:
-        strains = ", ".join(f"{k} {v:.3g}" for k, v in summary["largest_strain"].items())
-        click.echo(f"{'largest strain':28s} {strains}")
-    click.echo(f"{'written to':28s} {out}")
-    if summary["status"] != "ok":
-        click.echo(f"msvi: {name}: {summary['failure']['message']} (see docs/beam.md)", err=True)
-        return 1
-    return 0
-
-
-def _run_kink():
-    from .grid import Grid
-    from .models import kink, sine_gordon, sine_gordon_energy
-    from .solvers import time_stepping
-
-    exact = kink(velocity=0.5)
-    g = Grid(N=1000, A=400, dt=0.01, ds=0.05, s0=-10.0)
-    sol = time_stepping(sine_gordon(), g, exact(0.0, g.positions), exact(g.dt, g.positions),
-                        left=lambda t: exact(t, -10.0), right=lambda t: exact(t, 10.0))
-    t, s = g.mesh()
-    error = float(np.abs(sol.phi - np.asarray(exact(t, s))).max())
-    energy = sine_gordon_energy(sol.phi, g)
-    return g, sol, energy, {"max_error_vs_exact": error,
-                            "energy_relative_variation": float(np.ptp(energy) / energy[0])}
-
-
-def _run_wave():
-    import jax.numpy as jnp
-
-    from .grid import Grid
-    from .models import dalembert, on_grid, wave, wave_energy
-    from .solvers import time_stepping
-
-    exact = dalembert(lambda x: jnp.exp(-40 * (x - 0.7) ** 2), lambda x: 0.0 * x)
-    g = Grid(N=400, A=200, dt=0.01, ds=0.01)
-    ref = on_grid(exact, g)
-    sol = time_stepping(wave(1.0), g, ref[0], ref[1], left=lambda t: exact(t, 0.0),
-                        right=lambda t: exact(t, g.L))
-    return g, sol, wave_energy(sol.phi, g), {"max_error_vs_exact": float(np.abs(sol.phi - ref).max())}
-
 
 @click.group()
 @click.version_option(__version__, prog_name="msvi")
@@ -241,45 +101,92 @@ def verify(model: str, as_json: bool, direction: str | None, sides: str | None) 
 @main.command()
 def scenarios() -> None:
     """List the built-in scenarios."""
-    for name, text in _all_scenarios().items():
-        click.echo(f"{name:18s} {text}")
+    from .config import builtin_configs
+
+    for name, config in builtin_configs().items():
+        click.echo(f"{name:18s} {config.description}")
+
+
+@main.group()
+def scenario() -> None:
+    """Built-in scenarios as configurations."""
+
+
+@scenario.command("show")
+@click.argument("name")
+def scenario_show(name: str) -> None:
+    """Print scenario NAME as a TOML configuration that `msvi run` accepts back."""
+    from .config import ConfigError, builtin_config, to_toml
+
+    try:
+        config = builtin_config(name)
+    except ConfigError as exc:
+        _fail(str(exc), 2)
+    click.echo(to_toml(config), nl=False)
+
+
+def _fail(message: str, status: int):
+    click.echo(f"msvi: {message}", err=True)
+    sys.exit(status)
 
 
 @main.command()
-@click.argument("scenario", default="seed-beam")
+@click.argument("target", default="seed-beam", metavar="[SCENARIO | CONFIG.toml]")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Output folder (default ./msvi-output/SCENARIO).")
-def run(scenario: str, out: Path | None) -> None:
-    """Run a built-in SCENARIO (default: the seed's beam example) and write its results.
+              help="Output folder (default ./msvi-output/NAME).")
+@click.option("--resume", is_flag=True,
+              help="Continue an interrupted time-stepping run from its checkpoint.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no report.")
+@click.option("-v", "--verbose", is_flag=True, help="Solver details on stderr.")
+@click.option("--debug", is_flag=True, help="Show the traceback of an error.")
+def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
+        debug: bool) -> None:
+    """Run a built-in SCENARIO (default: the seed's beam example) or a CONFIG.toml.
 
-    Beam scenarios write solution.nc, summary.json, figures and ParaView files; exit status
-    1 when the march fails (what was computed is still written), 2 on bad input.
+    Writes solution.nc, summary.json, the figures and (beam) ParaView files into the output
+    folder. Exit status 0 on success, 1 on a numerical failure (what was computed is still
+    written), 2 on bad input.
     """
-    runners = {"sine-gordon-kink": _run_kink, "wave": _run_wave}
-    known = _all_scenarios()
-    if scenario not in known:
-        click.echo(f"msvi: unknown scenario {scenario!r}; choose from {', '.join(known)}",
-                   err=True)
-        sys.exit(2)
-    if scenario not in runners:
-        sys.exit(_run_beam(scenario, out or Path("msvi-output") / scenario))
-    from .io.results import scalar_dataset, write_netcdf
-    from .plots import plot_all
+    from .config import ConfigError, resolve
+    from .runner import InputError, run as run_config
 
-    start = time.perf_counter()
-    g, sol, energy, figures = runners[scenario]()
-    summary = {"scenario": scenario, "status": "ok", "N": g.N, "A": g.A, "dt": g.dt,
-               "ds": g.ds, "wall_time_s": time.perf_counter() - start,
-               "largest_newton_residual": float(sol.residual.max()), **figures}
-    out = out or Path("msvi-output") / scenario
-    out.mkdir(parents=True, exist_ok=True)
-    ds = scalar_dataset(sol, energy=energy, config={"scenario": scenario})
-    write_netcdf(ds, out / "solution.nc")
-    plot_all(ds, out)
-    _write_json(out / "summary.json", summary)
-    for key, value in summary.items():
-        click.echo(f"{key:28s} {value:.6g}" if isinstance(value, float) else f"{key:28s} {value}")
-    click.echo(f"{'written to':28s} {out}")
+    def log(message: str) -> None:
+        click.echo(f"msvi: {message}", err=True)
+
+    try:
+        config = resolve(target)
+        out = out or Path("msvi-output") / config.name
+        progress = not quiet and sys.stderr.isatty()
+        result = run_config(config, out, resume=resume, progress=progress,
+                            log=log if verbose else None)
+    except (ConfigError, InputError, ValueError, TypeError) as exc:
+        if debug:
+            raise
+        _fail(str(exc), 2)
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        _fail(f"interrupted; `msvi run {target} --resume` continues a time-stepping run from "
+              f"its last checkpoint", 130)
+    except Exception as exc:  # an internal error: one line, unless --debug
+        if debug:
+            raise
+        _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the "
+              f"traceback)", 1)
+    summary = result.summary
+    if not quiet:
+        for key, value in summary.items():
+            if key in ("failure", "largest_strain", "description"):
+                continue
+            click.echo(f"{key:28s} {value:.6g}" if isinstance(value, float)
+                       else f"{key:28s} {value}")
+        if "largest_strain" in summary:
+            strains = ", ".join(f"{k} {v:.3g}" for k, v in summary["largest_strain"].items())
+            click.echo(f"{'largest strain':28s} {strains}")
+        click.echo(f"{'written to':28s} {out}")
+    if result.status != "ok":
+        hint = " (see docs/beam.md)" if config.name.startswith("seed") else ""
+        _fail(f"{config.name}: {summary['failure']['message']}{hint}", 1)
 
 
 def _results_folder(folder: Path) -> Path:

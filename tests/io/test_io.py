@@ -287,6 +287,32 @@ def test_paraview_files_parse_with_the_right_sizes(tmp_path, beam_ds):
     assert _no_temporaries(pvd.parent)
 
 
+def test_paraview_files_read_back_with_the_vtk_reader(tmp_path, beam_ds):
+    """The files are valid VTK XML for VTK's own reader, which gets the points, the
+    polyline and the section frames back exactly."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+    pvd = write_paraview(beam_ds, tmp_path / "pv", stride=10)
+    N, A = beam_ds.attrs["grid_N"], beam_ds.attrs["grid_A"]
+    entries = ET.parse(pvd).getroot().find("Collection").findall("DataSet")
+    assert len(entries) == len(exported_levels(N + 1, 10))
+    for entry in entries:
+        j = int(np.argmin(np.abs(beam_ds["time"].values - float(entry.get("timestep")))))
+        reader = vtkXMLPolyDataReader()
+        reader.SetFileName(str(pvd.parent / entry.get("file")))
+        reader.Update()
+        assert reader.GetErrorCode() == 0
+        poly = reader.GetOutput()
+        assert poly.GetNumberOfPoints() == A + 1 and poly.GetNumberOfLines() == 1
+        np.testing.assert_array_equal(vtk_to_numpy(poly.GetPoints().GetData()),
+                                      beam_ds["position"].values[j])
+        frames = [vtk_to_numpy(poly.GetPointData().GetArray(k)) for k in ("d1", "d2", "d3")]
+        np.testing.assert_array_equal(np.stack(frames, axis=-1), beam_ds["rotation"].values[j])
+        cell = poly.GetCell(0)
+        assert [cell.GetPointId(i) for i in range(cell.GetNumberOfPoints())] == list(range(A + 1))
+
+
 # --------------------------------------------------------------------------------------------
 # figures
 

@@ -355,15 +355,18 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
 
 def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial="natural",
                        final="natural", rtol: float = 1e-12, max_iter: int = 25,
-                       chunk: int = 256) -> Solution:
+                       chunk: int = 256, on_chunk=None) -> Solution:
     """March (4.7) in space from the slices ``g_0 = g[:, 0]``, ``g_1 = g[:, 1]`` (each
     ``(N+1, n, n)``): the algorithm of Sec. 5.2. ``initial``, ``final``: ``"natural"`` for the
     zero-momentum conditions (4.9) or prescribed elements over ``a``. ``info["eta"]``: the
-    strains ``η_a^j`` ``(N, A, dim)`` solved for."""
+    strains ``η_a^j`` ``(N, A, dim)`` solved for. ``on_chunk(state)`` is called after each
+    ``chunk`` of slices with the :class:`MarchState` of the transposed march (its ``level``
+    is the slice ``a`` reached)."""
     try:
         g, res, its, eta = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
                              as_condition(initial, "j=0"), as_condition(final, "j=N"), rtol,
-                             max_iter, chunk, node_of=lambda a, j: (j, a), level_name="slice")
+                             max_iter, chunk, node_of=lambda a, j: (j, a), level_name="slice",
+                             on_chunk=on_chunk)
     except NewtonError as err:
         raise NewtonError(str(err), node=err.node, residual=err.residual,
                           iterations=err.iterations, phi=np.swapaxes(err.phi, 0, 1)) from None

@@ -53,7 +53,11 @@ class Material:
             object.__setattr__(self, "G", self.E / (2.0 * (1.0 + nu)))
         else:
             object.__setattr__(self, "G", _positive(self.G, "G"))
-            object.__setattr__(self, "nu", self.E / (2.0 * self.G) - 1.0)
+            nu = self.E / (2.0 * self.G) - 1.0
+            if not -1.0 < nu <= 0.5:
+                raise ValueError(f"E={self.E!r} and G={self.G!r} give Poisson's ratio "
+                                 f"nu = E/(2G) - 1 = {nu:.6g}, outside -1 < nu <= 0.5")
+            object.__setattr__(self, "nu", nu)
 
     @classmethod
     def steel(cls) -> Material:

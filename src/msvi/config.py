@@ -1,0 +1,359 @@
+"""Run configurations: the TOML files that ``msvi run`` accepts, validated before any work.
+
+A configuration is a TOML document with a ``model`` key (``"beam"``, ``"sine-gordon"`` or
+``"wave"``) and the tables of that model; ``docs/config.md`` lists every key with its units.
+It is validated against the schema below (pydantic): unknown keys, wrong types and values
+out of range are all reported at once, each with its dotted path (``grid.dt``) and the
+reason, as a :class:`ConfigError`, before anything is computed. Each built-in scenario is
+such a configuration (``msvi scenario show NAME`` prints it), so ::
+
+    msvi scenario show cantilever > my.toml     # edit, then
+    msvi run my.toml
+
+Numbers are SI: metres, seconds, kilograms, pascals.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+import tomli_w
+from pydantic import (BaseModel, ConfigDict, Field, TypeAdapter, ValidationError,
+                      model_validator)
+
+__all__ = ["ConfigError", "Config", "BeamConfig", "ScalarConfig", "builtin_configs",
+           "builtin_config", "load_config", "parse_config", "resolve", "as_dict", "to_toml", "build"]
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be run; ``problems`` lists ``(dotted path, reason)``."""
+
+    def __init__(self, problems: list[tuple[str, str]], source: str = "config"):
+        self.problems = problems
+        self.source = source
+        lines = [f"{path}: {reason}" if path else reason for path, reason in problems]
+        super().__init__(f"{source}: " + "; ".join(lines))
+
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Vector3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+Twist = Annotated[list[Finite], Field(min_length=6, max_length=6)]
+
+
+class _Table(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class GridTable(_Table):
+    """The spacetime grid (Sec. 3.1.1): ``N`` time steps of ``dt`` [s], ``A`` space steps of
+    ``ds`` [m], origin ``(t0, s0)``."""
+
+    N: Annotated[int, Field(ge=2)]
+    A: Annotated[int, Field(ge=2)]
+    dt: Positive
+    ds: Positive
+    t0: Finite = 0.0
+    s0: Finite = 0.0
+
+
+class MarchTable(_Table):
+    """The march: direction, the local Newton tolerance and iteration cap, and ``chunk``:
+    the steps per compiled call, which is also the checkpoint interval of time stepping."""
+
+    direction: Literal["time", "space"] = "time"
+    rtol: Annotated[float, Field(gt=0, lt=1e-2)] = 1e-12
+    max_iter: Annotated[int, Field(ge=1, le=1000)] = 25
+    chunk: Annotated[int, Field(ge=1, le=1_000_000)] = 256
+
+
+class MaterialTable(_Table):
+    """A preset (``steel``, ``aluminium``, ``rubber``, ``polyethylene``), optionally with some
+    of its constants overridden, or all of ``E`` [Pa], ``rho`` [kg/m³] and one of ``nu`` or
+    ``G`` [Pa]."""
+
+    preset: Literal["steel", "aluminium", "rubber", "polyethylene"] | None = None
+    E: Positive | None = None
+    rho: Positive | None = None
+    nu: Annotated[float, Field(gt=-1.0, le=0.5)] | None = None
+    G: Positive | None = None
+    name: str | None = None
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.nu is not None and self.G is not None:
+            raise ValueError("give at most one of nu and G")
+        if self.preset is None:
+            missing = [k for k in ("E", "rho") if getattr(self, k) is None]
+            if self.nu is None and self.G is None:
+                missing.append("nu or G")
+            if missing:
+                raise ValueError(f"without a preset, give {', '.join(missing)}")
+        return self
+
+
+class SquareSection(_Table):
+    shape: Literal["square"]
+    side: Positive
+
+
+class RectangleSection(_Table):
+    shape: Literal["rectangle"]
+    width: Positive    # along d1
+    height: Positive   # along d2
+
+
+class CircleSection(_Table):
+    shape: Literal["circle"]
+    radius: Positive
+
+
+class ExplicitSection(_Table):
+    shape: Literal["explicit"]
+    A: Positive
+    I1: Positive
+    I2: Positive
+    It: Positive
+    k1: Positive = 5.0 / 6.0
+    k2: Positive = 5.0 / 6.0
+
+
+Section = Annotated[Union[SquareSection, RectangleSection, CircleSection, ExplicitSection],
+                    Field(discriminator="shape")]
+
+
+class SeedEndMotion(_Table):
+    """The seed's end data (Sec. 5); ``deviation`` scales the non-rigid part of ``ξ_1``."""
+
+    kind: Literal["seed-end-motion"]
+    deviation: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 1.0
+
+
+class ShapeInitial(_Table):
+    """A beam of constant ``strain`` (Ω1..3 [1/m], Γ1..3 [1]) given the uniform body
+    velocity ``velocity`` (ω1..3 [1/s], v1..3 [m/s]); ``orientation`` ``vertical`` (along
+    +z) or ``horizontal`` (along +y)."""
+
+    kind: Literal["shape"]
+    strain: Twist = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+    velocity: Twist = [0.0] * 6
+    orientation: Literal["vertical", "horizontal"] = "vertical"
+
+
+BeamInitial = Annotated[Union[SeedEndMotion, ShapeInitial], Field(discriminator="kind")]
+
+
+class BeamSides(_Table):
+    """Time stepping: ``left`` (``a = 0``) and ``right`` (``a = A``), ``natural`` (zero
+    traction (4.8)) or ``clamped`` (held where it starts). Space stepping: ``initial`` and
+    ``final`` (``j = 0, N``), natural only (zero momentum (4.9))."""
+
+    left: Literal["natural", "clamped"] | None = None
+    right: Literal["natural", "clamped"] | None = None
+    initial: Literal["natural"] | None = None
+    final: Literal["natural"] | None = None
+
+
+class OutputTable(_Table):
+    """``paraview_stride``: every how many levels a ParaView frame is written (0: about 50
+    frames in all)."""
+
+    paraview_stride: Annotated[int, Field(ge=0)] = 0
+
+
+class BeamConfig(_Table):
+    """A geometrically exact beam in SE(3) (Sec. 5)."""
+
+    model: Literal["beam"]
+    name: str = "beam"
+    description: str = ""
+    material: MaterialTable
+    section: Section
+    gravity: Vector3 = [0.0, 0.0, 0.0]
+    retraction: Literal["cayley", "exponential"] = "cayley"
+    grid: GridTable
+    march: MarchTable = MarchTable()
+    initial: BeamInitial
+    sides: BeamSides = BeamSides()
+    output: OutputTable = OutputTable()
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        space = self.march.direction == "space"
+        if space and self.initial.kind != "seed-end-motion":
+            raise ValueError("space stepping starts from end data: initial.kind must be "
+                             "seed-end-motion")
+        if not space and self.initial.kind == "seed-end-motion":
+            raise ValueError("time stepping starts from a shape: initial.kind must be shape")
+        if space and (self.sides.left or self.sides.right):
+            raise ValueError("space stepping has sides initial/final, not left/right")
+        if not space and (self.sides.initial or self.sides.final):
+            raise ValueError("time stepping has sides left/right, not initial/final")
+        return self
+
+
+class FieldTable(_Table):
+    """``c``: the wave speed [m/s] of the wave equation."""
+
+    c: Positive = 1.0
+
+
+class KinkInitial(_Table):
+    kind: Literal["kink"]
+    velocity: Annotated[float, Field(gt=-1.0, lt=1.0)] = 0.0
+    position: Finite = 0.0
+
+
+class PulseInitial(_Table):
+    kind: Literal["pulse"]
+    centre: Finite
+    width: Positive
+
+
+class ScalarSides(_Table):
+    """``exact`` (the exact solution's values prescribed) or ``natural``."""
+
+    left: Literal["exact", "natural"] | None = None
+    right: Literal["exact", "natural"] | None = None
+    initial: Literal["exact", "natural"] | None = None
+    final: Literal["exact", "natural"] | None = None
+
+
+class ScalarConfig(_Table):
+    """A scalar field with an exact solution: the sine-Gordon kink or a wave pulse."""
+
+    model: Literal["sine-gordon", "wave"]
+    name: str = "scalar"
+    description: str = ""
+    field: FieldTable = FieldTable()
+    grid: GridTable
+    march: MarchTable = MarchTable()
+    initial: Annotated[Union[KinkInitial, PulseInitial], Field(discriminator="kind")]
+    sides: ScalarSides = ScalarSides()
+    output: OutputTable = OutputTable()
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        wanted = {"sine-gordon": "kink", "wave": "pulse"}[self.model]
+        if self.initial.kind != wanted:
+            raise ValueError(f"a {self.model} run starts from initial.kind = {wanted!r}")
+        if self.model == "sine-gordon" and self.field.c != 1.0:
+            raise ValueError("the sine-Gordon scenario is written in units with c = 1")
+        return self
+
+
+Config = Annotated[Union[BeamConfig, ScalarConfig], Field(discriminator="model")]
+_ADAPTER = TypeAdapter(Config)
+_TAGS = {"beam", "sine-gordon", "wave"}
+
+
+def _problems(error: ValidationError) -> list[tuple[str, str]]:
+    out = []
+    for item in error.errors():
+        loc = [str(x) for x in item["loc"]]
+        if loc and loc[0] in _TAGS:
+            loc = loc[1:]
+        # drop the discriminator tags pydantic inserts for tagged unions
+        loc = [x for x in loc if x not in ("square", "rectangle", "circle", "explicit",
+                                           "seed-end-motion", "shape", "kink", "pulse")]
+        message = item["msg"].removeprefix("Value error, ")
+        if item["type"] == "union_tag_invalid":
+            ctx = item["ctx"]
+            loc.append(ctx["discriminator"].strip("'"))
+            message = f"must be one of {ctx['expected_tags']} (got {ctx['tag']!r})"
+        elif item["type"] == "extra_forbidden":
+            message = "unknown key"
+        elif "input" in item and item["type"] not in ("missing", "union_tag_invalid"):
+            message = f"{message} (got {item['input']!r})"
+        out.append((".".join(loc), message))
+    return out
+
+
+def parse_config(data: dict, source: str = "config") -> BeamConfig | ScalarConfig:
+    """Validate a configuration given as a dictionary (e.g. parsed TOML)."""
+    if not isinstance(data, dict):
+        raise ConfigError([("", f"a configuration is a table, got {type(data).__name__}")],
+                          source)
+    if "model" not in data:
+        raise ConfigError([("model", "missing: give beam, sine-gordon or wave")], source)
+    try:
+        return _ADAPTER.validate_python(data)
+    except ValidationError as exc:
+        raise ConfigError(_problems(exc), source) from None
+
+
+def load_config(path: str | Path) -> BeamConfig | ScalarConfig:
+    """Read and validate a TOML configuration file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError([("", f"cannot read it: {exc.strerror}")], str(path)) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError([("", f"not valid TOML: {exc}")], str(path)) from None
+    config = parse_config(data, str(path))
+    if "name" not in data:
+        config = config.model_copy(update={"name": path.stem})
+    return config
+
+
+def builtin_configs() -> dict[str, BeamConfig | ScalarConfig]:
+    """The built-in scenarios as validated configurations."""
+    from .models.beam.scenarios import SPECS
+    from .models.scalar_scenarios import SCALAR_SPECS
+
+    return {name: parse_config(spec, f"scenario {name}")
+            for name, spec in {**SPECS, **SCALAR_SPECS}.items()}
+
+
+def builtin_config(name: str) -> BeamConfig | ScalarConfig:
+    configs = builtin_configs()
+    if name not in configs:
+        raise ConfigError([("", f"unknown scenario {name!r}; choose from {', '.join(configs)}")],
+                          "scenario")
+    return configs[name]
+
+
+def resolve(target: str) -> BeamConfig | ScalarConfig:
+    """A built-in scenario name, or the path of a TOML configuration."""
+    path = Path(target)
+    if target.endswith(".toml") or path.is_file():
+        return load_config(path)
+    return builtin_config(target)
+
+
+def as_dict(config: BeamConfig | ScalarConfig) -> dict:
+    """The configuration as plain data, without the keys left unset (``None``)."""
+    return config.model_dump(mode="json", exclude_none=True)
+
+
+def to_toml(config: BeamConfig | ScalarConfig) -> str:
+    """The configuration as a TOML document that :func:`load_config` reads back."""
+    data = as_dict(config)
+    head = {k: data.pop(k) for k in ("model", "name", "description") if k in data}
+    for key in list(data):
+        if not isinstance(data[key], dict):
+            head[key] = data.pop(key)
+    text = tomli_w.dumps({**head, **data})
+    # numbers arrays on one line: gravity = [0.0, 0.0, -9.81]
+    return re.sub(r"\[\n((?:    [^\n\[\]]+,\n)+)\]",
+                  lambda m: "[" + ", ".join(x.strip().rstrip(",") for x in
+                                            m.group(1).splitlines()) + "]", text)
+
+
+def build(config: BeamConfig | ScalarConfig):
+    """The runnable scenario of a configuration: a ``BeamScenario`` or ``ScalarScenario``."""
+    data = as_dict(config)
+    if isinstance(config, BeamConfig):
+        from .models.beam.scenarios import build as build_beam
+
+        return build_beam(data)
+    from .models.scalar_scenarios import build_scalar
+
+    return build_scalar(data)
+

@@ -1,0 +1,43 @@
+"""Checkpoints of long time-stepping runs: a :class:`~msvi.lie.MarchState` in one ``.npz``.
+
+The file holds the march state (every level computed so far and the march's carried
+momentum) and the TOML text of the configuration that produced it, so that a resumed run
+can refuse a checkpoint of another configuration. It is written atomically (a crash leaves
+the previous checkpoint intact) and read back without pickles.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..lie.marching import MarchState
+from .atomic import atomic_path
+
+__all__ = ["write_checkpoint", "read_checkpoint"]
+
+
+def write_checkpoint(path: str | os.PathLike, state: MarchState, config_toml: str,
+                     version: str) -> Path:
+    """Write ``state`` and the configuration text to ``path`` (atomic)."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:   # a file object: np.savez would append .npz to a name
+            np.savez(fh, config_toml=np.asarray(config_toml), msvi_version=np.asarray(version),
+                     **state.arrays())
+    return path
+
+
+def read_checkpoint(path: str | os.PathLike) -> tuple[MarchState, str]:
+    """``(state, config_toml)`` of a checkpoint written by :func:`write_checkpoint`."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"cannot read the checkpoint {path}: {exc}") from None
+    if "config_toml" not in arrays:
+        raise ValueError(f"{path} is not an msvi checkpoint (no configuration inside)")
+    return MarchState.from_arrays(arrays), str(arrays["config_toml"])

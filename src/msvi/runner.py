@@ -1,0 +1,241 @@
+"""A run: a validated configuration in, every output of ``msvi run`` out.
+
+:func:`run` builds the scenario of a configuration (:mod:`msvi.config`), marches it, and
+writes into the output folder, each file atomically: ``solution.nc`` (the labelled dataset,
+with the full configuration and the msvi version as attributes), ``summary.json`` (the
+figures of merit, ``docs/outputs.md``), the figures and, for the beam, the ParaView files.
+A numerical failure still writes everything computed up to the failing step. Long time
+marches of the beam write ``checkpoint.npz`` after every ``march.chunk`` steps; ``resume``
+continues from it and ends bit for bit where an uninterrupted run ends.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .config import BeamConfig, ScalarConfig, as_dict, build, to_toml
+from .errors import NewtonError
+
+__all__ = ["RunResult", "InputError", "run", "CHECKPOINT"]
+
+CHECKPOINT = "checkpoint.npz"
+
+
+class InputError(ValueError):
+    """The run cannot start: bad values, a checkpoint of another configuration, ..."""
+
+
+@dataclasses.dataclass
+class RunResult:
+    """``status``: ``"ok"`` or ``"failed"``; ``summary``: what ``summary.json`` holds;
+    ``files``: what was written."""
+
+    status: str
+    summary: dict
+    files: list[Path]
+
+
+def _version() -> str:
+    from . import __version__
+
+    return str(__version__)
+
+
+def _write_json(path: Path, data: dict) -> Path:
+    from .io.atomic import atomic_write
+
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2) + "\n"))
+
+
+def _partial(solution_grid, g, direction: str, method: str, info: dict):
+    """What a failed march computed, as a Solution on the shorter grid (or None)."""
+    from .solvers.solution import Solution
+
+    done = (g.shape[1] if direction == "space" else g.shape[0]) - 1
+    if done < 2:
+        return None
+    key = "A" if direction == "space" else "N"
+    short = dataclasses.replace(solution_grid, **{key: done})
+    return Solution(g, short, f"{method} (stopped)", np.zeros(0), np.zeros(0, dtype=int), info)
+
+
+def _beam_figures(beam, solution) -> dict:
+    from .grid import TRIANGLE
+    from .lie import lie_momentum_maps
+    from .models.beam import momentum_maps, space_energy, strain_range, time_energy
+    from .structure.momentum import rectangle_sum
+
+    grid, g = solution.grid, solution.phi
+    xi, eta = solution.info.get("xi"), solution.info.get("eta")
+    JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=xi, eta=eta)
+    value, scale = rectangle_sum(lie_momentum_maps(beam.lagrangian, grid, g, xi=xi, eta=eta),
+                                 TRIANGLE, grid)
+    space = solution.method.startswith("lie space")
+    J, Js, E = ((JN, sn, space_energy(beam, grid, g)) if space
+                else (JL, sl, time_energy(beam, grid, g)))
+    return {
+        "momentum_map": "J_N" if space else "J_L",
+        "momentum_map_drift": float(np.abs(J - J[0]).max() / np.abs(Js).max()),
+        "energy": "E_N" if space else "E_L",
+        "energy_relative_variation": float(np.ptp(E) / max(abs(E[0]), 1e-300)),
+        "noether_residual": float(np.abs(np.asarray(value)).max()
+                                  / np.abs(np.asarray(scale)).max()),
+        "largest_strain": strain_range(beam, grid, g),
+    }
+
+
+class _Chunks:
+    """Called after every chunk of a march: progress, solver details, checkpoints."""
+
+    def __init__(self, total: int, first: int, progress: bool, log: Callable[[str], None] | None,
+                 checkpoint: Callable | None, unit: str):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, initial=first, unit=unit, disable=not progress, delay=1.0,
+                        dynamic_ncols=True, leave=False)
+        self.done, self.log, self.checkpoint = first, log, checkpoint
+        self.clock = time.perf_counter()
+
+    def __call__(self, state) -> None:
+        steps = state.level - 1
+        if self.checkpoint is not None:
+            self.checkpoint(state)
+        if self.log is not None:
+            lo = max(self.done, 1)
+            res = state.residual[lo - 1:]
+            its = state.iterations[lo - 1:]
+            now = time.perf_counter()
+            self.log(f"steps {lo}..{steps}: largest relative residual "
+                     f"{res.max() if res.size else 0.0:.2e}, Newton iterations "
+                     f"{its.max() if its.size else 0}, {now - self.clock:.2f} s")
+            self.clock = now
+        self.bar.update(steps - self.done)
+        self.done = steps
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: bool, log):
+    from .io.checkpoint import read_checkpoint, write_checkpoint
+    from .io.paraview import write_paraview
+    from .io.results import beam_dataset, write_netcdf
+    from .plots import plot_all
+
+    grid, time_march = scenario.grid, scenario.direction == "time"
+    text = to_toml(config)
+    checkpoint_path = out / CHECKPOINT
+    options, start_level, files = {}, 1, []
+    if resume and time_march and checkpoint_path.exists():
+        state, saved = read_checkpoint(checkpoint_path)
+        if saved != text:
+            raise InputError(f"{checkpoint_path} was written by another configuration; remove "
+                             f"it or run that configuration with --resume")
+        options["resume"], start_level = state, state.level
+        if log:
+            log(f"resuming from {checkpoint_path} at level {state.level} of {grid.N}")
+    elif resume and log:
+        log(f"no checkpoint in {out}: starting from the beginning")
+
+    def save(state):
+        write_checkpoint(checkpoint_path, state, text, _version())
+
+    total = (grid.N if time_march else grid.A) - 1
+    chunks = _Chunks(total, start_level - 1, progress, log, save if time_march else None,
+                     "step" if time_march else "slice")
+    summary = {"scenario": config.name, "description": config.description, "model": "beam",
+               "msvi_version": _version(), "direction": scenario.direction, "status": "ok",
+               "material": scenario.beam.material.name, "section": scenario.beam.section.name,
+               "N": grid.N, "A": grid.A, "dt": grid.dt, "ds": grid.ds}
+    if start_level > 1:
+        summary["resumed_from_level"] = start_level
+    clock = time.perf_counter()
+    method = f"lie {scenario.direction} stepping"
+    try:
+        solution = scenario.run(on_chunk=chunks, **options)
+    except NewtonError as err:
+        summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
+                                                 "iterations": err.iterations,
+                                                 "message": str(err)})
+        solution = _partial(grid, err.phi, scenario.direction, method, {})
+    finally:
+        chunks.close()
+    summary["wall_time_s"] = time.perf_counter() - clock
+    out.mkdir(parents=True, exist_ok=True)
+    if solution is not None:
+        summary["steps_computed"] = int((solution.grid.N if time_march else solution.grid.A) - 1)
+        if solution.residual.size:
+            summary["largest_newton_residual"] = float(solution.residual.max())
+        summary.update(_beam_figures(scenario.beam, solution))
+        dataset = beam_dataset(scenario.beam, solution, config=as_dict(config))
+        dataset.attrs["config_toml"] = text
+        files.append(write_netcdf(dataset, out / "solution.nc"))
+        files += plot_all(dataset, out)
+        stride = config.output.paraview_stride or max(1, solution.grid.N // 50)
+        files.append(write_paraview(dataset, out / "paraview", stride=stride))
+    files.append(_write_json(out / "summary.json", summary))
+    if summary["status"] == "ok" and checkpoint_path.exists():
+        checkpoint_path.unlink()    # the run is complete: solution.nc holds it all
+    return summary, files
+
+
+def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log):
+    from .io.results import scalar_dataset, write_netcdf
+    from .plots import plot_all
+
+    grid, files = scenario.grid, []
+    summary = {"scenario": config.name, "description": config.description,
+               "model": config.model, "msvi_version": _version(),
+               "direction": scenario.direction, "status": "ok",
+               "N": grid.N, "A": grid.A, "dt": grid.dt, "ds": grid.ds}
+    clock = time.perf_counter()
+    try:
+        solution = scenario.run()
+    except NewtonError as err:
+        summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
+                                                 "iterations": err.iterations,
+                                                 "message": str(err)})
+        solution = _partial(grid, err.phi, scenario.direction, f"{scenario.direction} stepping",
+                            {})
+    summary["wall_time_s"] = time.perf_counter() - clock
+    out.mkdir(parents=True, exist_ok=True)
+    if solution is not None:
+        if solution.residual.size:
+            summary["largest_newton_residual"] = float(solution.residual.max())
+            if log:
+                log(f"largest relative residual {solution.residual.max():.2e}, Newton "
+                    f"iterations {solution.iterations.max()}")
+        summary.update(scenario.figures(solution))
+        energy = scenario.energy(solution.phi, solution.grid)
+        dataset = scalar_dataset(solution, energy=energy, config=as_dict(config))
+        dataset.attrs["config_toml"] = to_toml(config)
+        files.append(write_netcdf(dataset, out / "solution.nc"))
+        files += plot_all(dataset, out)
+    files.append(_write_json(out / "summary.json", summary))
+    return summary, files
+
+
+def run(config: BeamConfig | ScalarConfig, out: str | Path, *, resume: bool = False,
+        progress: bool = False, log: Callable[[str], None] | None = None) -> RunResult:
+    """Run ``config`` and write its outputs into ``out``.
+
+    Raises :class:`InputError` (or the ``ValueError`` of a constructor) when the run cannot
+    start; a numerical failure is not raised but reported as ``status = "failed"`` with the
+    node and the residual, after writing what was computed.
+    """
+    out = Path(out)
+    try:
+        scenario = build(config)
+    except (ValueError, TypeError) as exc:
+        raise InputError(str(exc)) from None
+    if isinstance(config, BeamConfig):
+        summary, files = _run_beam(config, scenario, out, resume, progress, log)
+    else:
+        summary, files = _run_scalar(config, scenario, out, progress, log)
+    return RunResult(summary["status"], summary, files)
