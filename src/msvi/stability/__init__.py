@@ -1,0 +1,6 @@
+"""Linear stability of the triangle scheme's time and space marches, and its maps.
+
+See docs/stability.md for the derivation; :func:`predict` gives the per-step spectral radius
+and the amplification over the whole march of a :class:`Problem`, :func:`observe` measures the
+same from perturbed nonlinear runs, :func:`sweep` maps both over ``(Δt, Δs)``.
+"""

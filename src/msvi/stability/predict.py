@@ -1,0 +1,227 @@
+"""Predicted stability of a march: per-step spectral radius, amplification over the whole
+march, the most dangerous mode and a verdict.
+
+**Verdict** (the same definition as :mod:`msvi.stability.observe`): the *amplification* of a
+march of ``n`` steps is the root-mean-square growth of a random perturbation of its data,
+
+    G = max_{1 <= k <= n} ( E|Δ_k|² / E|Δ_0|² )^{1/2}  =  max_{1 <= k <= n} ||M^k||_F / sqrt(dim),
+
+``Δ_k = (ζ^{k}, ζ^{k+1})`` the perturbation of the pair of levels (slices) after ``k`` steps at
+the free nodes (Euclidean norm of the components of ``ζ``: the field values, or rad and m for
+the beam), ``M`` the finite one-step matrix with its boundary rows
+(:func:`~msvi.stability.linear.one_step_matrix`). The march is **unstable** iff
+``G > K`` (default ``K = 10⁶``): a perturbation of relative size ``ε`` becomes ``ε G``, so
+a run with ``G > 10⁶`` has lost six of the sixteen digits of float64 to the scheme (data known
+to ``10⁻¹⁰`` keep four), and with ``G ≳ 1/ε`` it is meaningless. The ``margin`` is ``log10(K / G)`` (decades; positive: stable).
+
+The worst case ``G_worst = max_k ||M^k||_2 = max_k sup |Δ_k|/|Δ_0|`` is reported too;
+``G <= G_worst <= sqrt(dim) G``. The verdict uses ``G`` because ``G`` is what a perturbation
+that is not tuned to the scheme meets, and what a few random runs measure.
+
+The *per-step* statement is the spectral radius ``ρ`` of the Fourier symbol (the Courant
+condition of the interior scheme, ``ρ <= 1``) and of the finite ``M``. A march may be
+per-step unstable (``ρ > 1``) and still have ``G <= K`` (evanescent modes over a short
+length), or per-step stable with ``G > K`` (non-normal transient growth); ``G`` decides.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .linear import lie_stencil, one_step_matrix, scalar_stencil, symbol_radius
+from .problems import Problem
+
+__all__ = ["Prediction", "predict", "stencil_of", "march_amplification", "RADIUS_TOL"]
+
+#: tolerance on a spectral radius of 1 (double roots on the unit circle, e.g. the constant mode
+#: ``z = 1`` of every ``θ = 0`` symbol, are computed as ``1 ± O(sqrt(eps))``)
+RADIUS_TOL = 1e-6
+DEFAULT_THRESHOLD = 1e6
+
+
+@dataclasses.dataclass(frozen=True)
+class Prediction:
+    """The linear stability of one march (see the module docstring).
+
+    ``symbol_radius``/``symbol_theta``: the largest amplification factor of one step over the
+    Fourier modes ``e^{iθ·index}`` of the transverse direction, and its ``θ ∈ [0, π]``;
+    ``radius``: the spectral radius of the finite one-step matrix; ``log10_amplification``:
+    ``log10 G``, reached at step ``peak_step``; ``log10_worst``: ``log10 G_worst``; ``mode``: the most amplified perturbation (its
+    dominant component, its transverse wavenumber index ``q`` (``θ = π q / f``), and the
+    fraction of its norm in that component); ``courant``: ``c Δt/Δs`` per wave speed.
+    """
+
+    problem: Problem
+    steps: int
+    symbol_radius: float
+    symbol_theta: float
+    radius: float
+    log10_amplification: float
+    peak_step: int
+    log10_worst: float
+    mode: dict
+    courant: dict
+    threshold: float = DEFAULT_THRESHOLD
+
+    @property
+    def amplification(self) -> float:
+        return math.inf if self.log10_amplification > 307 else 10.0 ** self.log10_amplification
+
+    @property
+    def unstable(self) -> bool:
+        return not self.log10_amplification <= math.log10(self.threshold)
+
+    @property
+    def verdict(self) -> str:
+        return "unstable" if self.unstable else "stable"
+
+    @property
+    def margin(self) -> float:
+        """``log10(K / G)`` in decades: positive when stable."""
+        return math.log10(self.threshold) - self.log10_amplification
+
+    @property
+    def per_step_stable(self) -> bool:
+        """The Courant-type condition of the interior scheme: ``symbol_radius <= 1``."""
+        return self.symbol_radius <= 1.0 + RADIUS_TOL
+
+    def to_dict(self) -> dict:
+        return {
+            "problem": self.problem.to_dict(),
+            "direction": self.problem.direction,
+            "steps": self.steps,
+            "symbol_radius": self.symbol_radius,
+            "symbol_theta": self.symbol_theta,
+            "per_step_stable": self.per_step_stable,
+            "radius": self.radius,
+            "amplification": self.amplification,
+            "log10_amplification": self.log10_amplification,
+            "peak_step": self.peak_step,
+            "worst_amplification": (math.inf if self.log10_worst > 307
+                                    else 10.0 ** self.log10_worst),
+            "log10_worst": self.log10_worst,
+            "mode": self.mode,
+            "courant": self.courant,
+            "threshold": self.threshold,
+            "verdict": self.verdict,
+            "margin": self.margin,
+        }
+
+
+def stencil_of(problem: Problem, dt: float | None = None, ds: float | None = None):
+    """The linearized stencil of ``problem`` in its *marching frame* (transposed for space
+    stepping)."""
+    dt = problem.dt if dt is None else dt
+    ds = problem.ds if ds is None else ds
+    lag = problem.lagrangian()
+    if problem.is_lie:
+        st = lie_stencil(lag, dt, ds, velocity=problem.velocity, strain=problem.strain)
+    else:
+        st = scalar_stencil(lag, dt, ds, problem.state)
+    return st.transposed() if problem.direction == "space" else st
+
+
+def _norm2(P: np.ndarray, iters: int = 60, rtol: float = 1e-6):
+    """``(||P||_2, left singular vector)``: SVD for small matrices, otherwise power iteration
+    on ``P^T P`` (stopped when the estimate changes by less than ``rtol``)."""
+    if P.shape[0] <= 200:
+        U, s, _ = np.linalg.svd(P)
+        return float(s[0]), U[:, 0]
+    x = np.random.default_rng(0).standard_normal(P.shape[1])
+    x /= np.linalg.norm(x)
+    est = 0.0
+    for _ in range(iters):
+        y = P @ x
+        s = float(np.linalg.norm(y))
+        if s == 0.0:
+            return 0.0, y
+        x = P.T @ (y / s)
+        x /= np.linalg.norm(x)
+        if abs(s - est) <= rtol * s:
+            break
+        est = s
+    y = P @ x
+    s = float(np.linalg.norm(y))
+    return s, y / s
+
+
+def march_amplification(M: np.ndarray, n: int):
+    """``(log10 G, k*, log10 G_worst, u)`` of the march of ``n`` steps of ``M``:
+    ``G = max_k ||M^k||_F / sqrt(dim)`` (the root-mean-square growth of a random
+    perturbation), ``k*`` its step, ``G_worst = max_k ||M^k||_2`` (evaluated at every ``k`` up
+    to 16, then at 16 geometrically spaced ``k``, ``k*`` and ``n``) and ``u`` the most amplified
+    shape (left singular vector of ``M^{k*}``).
+
+    Powers are rescaled as they grow (the logarithm of the scale is carried), so growth far
+    beyond the float range is still measured.
+    """
+    n = int(n)
+    size = M.shape[0]
+    ks = set(range(1, min(n, 16) + 1))
+    ks |= set(int(k) for k in np.unique(np.round(np.geomspace(1, n, 16)))) | {n}
+    P = np.eye(size)
+    log_scale = 0.0
+    rms = (-math.inf, 1, P)
+    worst = -math.inf
+    for k in range(1, n + 1):
+        P = M @ P
+        fro = np.linalg.norm(P)
+        if not np.isfinite(fro):
+            return math.inf, k, math.inf, np.zeros(size)
+        value = log_scale + math.log10(fro / math.sqrt(size)) if fro > 0 else -math.inf
+        if value > rms[0]:
+            rms = (value, k, P.copy(), log_scale)
+        if k in ks:
+            s, _ = _norm2(P)
+            worst = max(worst, log_scale + math.log10(s) if s > 0 else -math.inf)
+        if fro > 1e100:
+            P /= fro
+            log_scale += math.log10(fro)
+    s, u = _norm2(rms[2])
+    if rms[1] not in ks:
+        worst = max(worst, rms[3] + math.log10(s) if s > 0 else -math.inf)
+    return rms[0], rms[1], worst, u
+
+
+def _dominant_mode(u: np.ndarray, f: int, m: int, names) -> dict:
+    """Component and cosine wavenumber of the level ``ζ^{k+1}`` of the shape ``u``."""
+    cur = np.asarray(u[f * m:]).reshape(f, m)
+    energy = np.sum(cur**2, axis=0)
+    comp = int(np.argmax(energy))
+    total = float(np.sum(energy)) or 1.0
+    x = cur[:, comp]
+    i = np.arange(f)
+    basis = np.cos(np.pi * np.outer(np.arange(f), i + 0.5) / f)   # DCT-II rows
+    q = int(np.argmax(np.abs(basis @ x)))
+    return {"component": names[comp], "component_index": comp,
+            "component_fraction": float(energy[comp] / total), "wavenumber_index": q,
+            "theta": float(np.pi * q / f)}
+
+
+def _courant(problem: Problem) -> dict:
+    speeds = problem.wave_speeds()
+    return {k: float(v * problem.dt / problem.ds) for k, v in speeds.items()}
+
+
+def predict(problem: Problem, threshold: float = DEFAULT_THRESHOLD,
+            thetas=None) -> Prediction:
+    """Linear stability of ``problem``'s march (see the module docstring).
+
+    ``thetas``: the Fourier angles at which the symbol is evaluated (default 2001 points of
+    ``[0, π]``).
+    """
+    threshold = float(threshold)
+    if not threshold > 1:
+        raise ValueError(f"the amplification threshold must exceed 1, got threshold={threshold!r}")
+    st = stencil_of(problem)
+    rho_sym, theta = symbol_radius(st, thetas)
+    step = one_step_matrix(st, problem.transverse, *problem.sides)
+    eig = np.linalg.eigvals(step.M)
+    radius = float(np.max(np.abs(eig)))
+    log_g, k, log_w, u = march_amplification(step.M, problem.steps)
+    mode = _dominant_mode(u, len(step.free), step.m, st.names)
+    return Prediction(problem, problem.steps, rho_sym, theta, radius, float(log_g), int(k),
+                      float(log_w), mode, _courant(problem), threshold)
