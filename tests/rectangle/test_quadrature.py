@@ -1,6 +1,8 @@
 """The quadratures of msvi.quadrature: their formulas, their order as quadratures of the
 action, the transposition of rectangle densities and (3.2) on rectangle cells."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -49,24 +51,32 @@ def test_midpoint_is_L_at_the_centre():
     assert abs(float(mid(y00, y10, y01, y11, dt, ds)) - float(expected)) <= 1e-15
 
 
+def field(t, s):
+    return jnp.sin(1.3 * s + 0.4) * jnp.cos(0.7 * t) + 0.3 * s * t
+
+
+@functools.cache
+def exact_action() -> float:
+    """∫∫_{[0,1]²} L of :func:`field` with its exact derivatives: the midpoint rule on 1024²
+    and 512² cells, extrapolated (Richardson), error ~1e-12."""
+    def midpoint_sum(n):
+        h = 1.0 / n
+        t = (np.arange(n) + 0.5) * h
+        T, S = (jnp.asarray(x) for x in np.meshgrid(t, t, indexing="ij"))
+        vt = jax.vmap(jax.vmap(jax.grad(field, 0)))(T, S)
+        vs = jax.vmap(jax.vmap(jax.grad(field, 1)))(T, S)
+        return float(jnp.sum(coupled_lagrangian(field(T, S), vt, vs)) * h * h)
+
+    return (4 * midpoint_sum(1024) - midpoint_sum(512)) / 3
+
+
 @pytest.mark.parametrize("quadrature, expected", [("triangle", 1.0), ("trapezoidal", 2.0),
                                                   ("midpoint", 2.0)])
 def test_order_of_the_discrete_action(quadrature, expected):
     """S_d of a smooth field approximates ∫∫ L dt ds: first order on triangles, second on
     rectangles (4 refinements)."""
     L = coupled_lagrangian
-    field = lambda t, s: jnp.sin(1.3 * s + 0.4) * jnp.cos(0.7 * t) + 0.3 * s * t  # noqa: E731
-    # reference by the midpoint rule of the exact derivatives on a fine grid (Richardson)
-    def exact_action(n):
-        h = 1.0 / n
-        t = (np.arange(n) + 0.5) * h
-        T, S = np.meshgrid(t, t, indexing="ij")
-        T, S = jnp.asarray(T), jnp.asarray(S)
-        vt = jax.vmap(jax.vmap(jax.grad(field, 0)))(T, S)
-        vs = jax.vmap(jax.vmap(jax.grad(field, 1)))(T, S)
-        return float(jnp.sum(L(field(T, S), vt, vs)) * h * h)
-
-    reference = (4 * exact_action(1024) - exact_action(512)) / 3
+    reference = exact_action()
     lag = discretize(L, (), quadrature)
     steps, errors = [], []
     for n in (16, 32, 64, 128):

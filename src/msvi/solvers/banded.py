@@ -103,21 +103,26 @@ class BandedResult(NamedTuple):
 
 
 def newton_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax.Array,
-                  rtol: float, max_iter: int) -> BandedResult:
+                  rtol: float, max_iter: int, jacobian: Callable | None = None) -> BandedResult:
     """Newton's method for a block-tridiagonal system ``E(z) = 0``, ``z: (n, d)``.
 
     ``equation(z)`` returns ``(E: (n, d), S: (n,))``, the rows and their scales; ``E_a`` may
     depend on ``z_{a-1}, z_a, z_{a+1}`` only (this is not checked: a wider coupling gives a
     wrong Jacobian and a Newton failure, not a wrong answer). The Jacobian comes from one
     linearization and ``3 d`` colored JVPs (:func:`banded_jacobian`), the correction from
-    :func:`block_tridiagonal_solve`.
+    :func:`block_tridiagonal_solve`. ``jacobian(z) -> (E, S, L, D, U)``, when given, replaces
+    both: it returns the rows, their scales and the blocks at once (e.g. from derivatives of
+    the cells, which know their own sparsity).
     """
     n, d = z0.shape
 
     def body(state):
         z, it, _, _, _ = state
-        e, linear, s = _linearize(equation, z)
-        lower, diag, upper = banded_jacobian(linear, n, d)
+        if jacobian is None:
+            e, linear, s = _linearize(equation, z)
+            lower, diag, upper = banded_jacobian(linear, n, d)
+        else:
+            e, s, lower, diag, upper = jacobian(z)
         err = jnp.max(jnp.abs(e), axis=1)
         rows = jnp.sum(jnp.abs(diag), axis=2) + jnp.sum(jnp.abs(lower.at[0].set(0.0)), axis=2) \
             + jnp.sum(jnp.abs(upper.at[-1].set(0.0)), axis=2)

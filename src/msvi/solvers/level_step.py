@@ -72,6 +72,59 @@ def _scatter(terms, offsets, which: int, A: int):
     return rows, scale
 
 
+def _strip_blocks(plan, low, j, fixed, target):
+    """``u -> (rows, scale, L, D, U)`` of the level equations at level ``j`` from the cells of
+    strip ``j``: the rows of their vertices on level ``j`` and, by ``2 m`` forward-mode
+    products of the cell partials (one per unknown vertex and component), the blocks
+    ``∂R_a/∂u_{a'}``: vertex ``k`` on level ``j`` and vertex ``l`` on level ``j+1`` of cell
+    ``a`` give the block of row ``a + da_k``, column ``a + da_l``."""
+    f = plan.lagrangian.flat()
+    dt, ds = plan.grid.dt, plan.grid.ds
+    offsets = plan.lagrangian.cell.offsets
+    n = len(offsets)
+    A = plan.grid.A
+    m = low.shape[-1]
+    grad = jax.grad(f, argnums=tuple(range(n)))
+    cells = jax.vmap(lambda *args: grad(*args[:n], dt, ds, *args[n:]),
+                     in_axes=(0,) * n + (None, 0))
+    a_idx = jnp.arange(A)
+    rows_k = [k for k, (dj, _) in enumerate(offsets) if dj == 0]
+    cols_l = [k for k, (dj, _) in enumerate(offsets) if dj == 1]
+    fixed_col = fixed[:, None]
+
+    def at_cells(high_values):
+        values, it = [], iter(high_values)
+        for dj, da in offsets:
+            values.append(next(it) if dj == 1 else low[da : da + A])
+        return cells(*values, j, a_idx)
+
+    eye = jnp.eye(m)
+    seeds = []
+    for i in range(len(cols_l)):
+        for c in range(m):
+            seeds.append([jnp.broadcast_to(eye[c], (A, m)) if q == i else jnp.zeros((A, m))
+                          for q in range(len(cols_l))])
+    seeds = [jnp.stack([s[q] for s in seeds]) for q in range(len(cols_l))]
+
+    def evaluate(u):
+        u = jnp.where(fixed_col, target, u)
+        high = [u[offsets[l][1] : offsets[l][1] + A] for l in cols_l]
+        terms, lin = jax.linearize(at_cells, high)
+        tangents = jax.vmap(lin)(seeds)          # per vertex k: (len(cols_l) * m, A, m)
+        rows, scale = _scatter(terms, offsets, 0, A)
+        bands = [jnp.zeros((A + 1, m, m)) for _ in range(3)]
+        for k in rows_k:
+            dak = offsets[k][1]
+            t = tangents[k].reshape(len(cols_l), m, A, m)        # [l, c, a, r]
+            for i, l in enumerate(cols_l):
+                block = jnp.transpose(t[i], (1, 2, 0))            # [a, r, c]
+                band = offsets[l][1] - dak + 1
+                bands[band] = bands[band] + jnp.pad(block, [(dak, 1 - dak), (0, 0), (0, 0)])
+        return rows, scale, bands
+
+    return evaluate
+
+
 def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False):
     """``(φ^{j-1}, φ^j) -> (φ_A^j, φ^{j+1})`` and diagnostics, as the triangle step returns
     them (``φ_A^j`` is unchanged here)."""
@@ -89,16 +142,24 @@ def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False)
         target = target.at[A].set(right_vals[j + 1])
     fixed_col = fixed[:, None]
 
-    def equation(u):
-        # the prescribed values enter the other rows as constants: the prescribed rows
-        # u_a - b_a decouple from the system and are solved exactly
-        rows, scale = _scatter(strip(cur, jnp.where(fixed_col, target, u), j), offsets, 0, A)
-        rows = rows + known
-        scale = jnp.max(scale + known_scale, axis=1)
-        return jnp.where(fixed_col, u - target, rows), jnp.where(fixed, 0.0, scale)
+    evaluate = _strip_blocks(plan, cur, j, fixed, target)
+    free = (~fixed)[:, None, None]
+    eye = jnp.eye(cur.shape[-1])
+    # the prescribed values enter the other rows as constants (their columns vanish): the
+    # prescribed rows u_a - b_a decouple from the system and are solved exactly
+    keep_lower = free & jnp.roll(free, 1, axis=0)
+    keep_upper = free & jnp.roll(free, -1, axis=0)
+
+    def jacobian(u):
+        rows, scale, (lower, diag, upper) = evaluate(u)
+        rows = jnp.where(fixed_col, u - target, rows + known)
+        scale = jnp.where(fixed, 0.0, jnp.max(scale + known_scale, axis=1))
+        diag = jnp.where(free, diag, eye)
+        return (rows, scale, jnp.where(keep_lower, lower, 0.0), diag,
+                jnp.where(keep_upper, upper, 0.0))
 
     guess = jnp.where(fixed_col, target, 2.0 * cur - prev)
-    res = newton_banded(equation, guess, plan.rtol, plan.max_iter)
+    res = newton_banded(None, guess, plan.rtol, plan.max_iter, jacobian=jacobian)
     ok = res.converged | fixed
     rel = jnp.where(fixed, 0.0, res.residual)
     if details:
