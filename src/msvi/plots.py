@@ -162,7 +162,7 @@ def _title(dataset) -> str:
     except ValueError:
         config = None
     if isinstance(config, dict):
-        for key in ("scenario", "model", "name"):
+        for key in ("scenario", "name", "model"):
             if isinstance(config.get(key), str):
                 method = f"{config[key]}, {method}"
                 break
@@ -355,8 +355,11 @@ def plot_energy_error(dataset, path, direction: str | None = None, reference: in
     denominator = f"|{sym}^0|" if by == "|E^0|" else f"\\max|{sym}|"
     ax.set_ylabel(f"$({sym} - {sym}^0)\\,/\\,{denominator}$")
     ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+    title = _title(dataset)
+    if len(title) > 80:   # the figure is narrow: the grid on its own line
+        title = title.replace(": N =", ":\nN =", 1)
     ax.set_title(f"relative error of ${sym}$ ({'space' if direction == 'space' else 'time'} "
-                 f"evolution)\n" + _title(dataset), fontsize=9)
+                 f"evolution)\n" + title, fontsize=9)
     ax.grid(True, linewidth=0.3)
     return _save(fig, path)
 
