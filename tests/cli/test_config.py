@@ -76,6 +76,25 @@ def test_edited_config_file_runs(runner, tmp_path):
     assert parse_config(tomllib.loads(ds.attrs["config_toml"])) == config
     assert ds.attrs["msvi_version"] == summary["msvi_version"]
 
+    import xarray as xr
+
+    with xr.open_dataset(out / "solution.nc") as plain:    # no msvi code in between
+        expected = {"position": ("time", "node", "component"),
+                    "rotation": ("time", "node", "component", "frame"),
+                    "xi": ("cell_time", "node", "twist"), "eta": ("time", "segment", "twist"),
+                    "mu": ("cell_time", "segment", "twist"),
+                    "lam": ("cell_time", "segment", "twist"), "E_L": ("cell_time",),
+                    "E_N": ("segment",), "J_L": ("cell_time", "twist"),
+                    "J_N": ("segment", "twist")}
+        for name, dims in expected.items():
+            assert plain[name].dims == dims, name
+        for name, variable in plain.data_vars.items():
+            assert variable.attrs.get("units"), name
+        for name in ("time", "cell_time", "arclength", "segment_arclength"):
+            assert plain[name].attrs.get("units") in ("s", "m"), name
+        np.testing.assert_array_equal(plain["position"].values, ds["position"].values)
+        assert plain.sizes["time"] == 31 and plain.sizes["node"] == 6
+
 
 @pytest.mark.parametrize("edit, key, reason", [
     (lambda d: d["grid"].update(colour=3), "grid.colour", "unknown key"),
