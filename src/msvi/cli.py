@@ -224,3 +224,12 @@ def plot(folder: Path) -> None:
         sys.exit(2)
     for figure in plot_all(read_netcdf(path), folder):
         click.echo(str(figure))
+
+
+def _register_stability() -> None:
+    from .stability.cli import stability
+
+    main.add_command(stability)
+
+
+_register_stability()
