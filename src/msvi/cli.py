@@ -156,6 +156,9 @@ def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
     try:
         config = resolve(target)
         out = out or Path("msvi-output") / config.name
+        if not resume and not quiet and (out / "checkpoint.npz").exists():
+            log(f"{out / 'checkpoint.npz'} holds an interrupted run; starting over (add "
+                f"--resume to continue it instead)")
         progress = not quiet and sys.stderr.isatty()
         result = run_config(config, out, resume=resume, progress=progress,
                             log=log if verbose else None)
