@@ -228,6 +228,7 @@ class ScalarConfig(_Table):
     model: Literal["sine-gordon", "wave"]
     name: str = "scalar"
     description: str = ""
+    quadrature: Literal["triangle", "trapezoidal", "midpoint"] = "triangle"
     field: FieldTable = FieldTable()
     grid: GridTable
     march: MarchTable = MarchTable()

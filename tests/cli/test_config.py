@@ -158,3 +158,17 @@ def test_other_bad_input_exits_2(runner, tmp_path):
     assert "Traceback" not in refused.output
     debug = runner.invoke(main, ["run", str(path), "--out", str(tmp_path / "k"), "--debug"])
     assert debug.exit_code != 0 and isinstance(debug.exception, ValueError)
+
+
+def test_quadrature_selects_the_cell_of_a_scalar_run():
+    from msvi.grid import RECTANGLE, TRIANGLE
+
+    kink = builtin_config("sine-gordon-kink")
+    assert build(kink).lagrangian.cell is TRIANGLE
+    for quadrature in ("trapezoidal", "midpoint"):
+        data = as_dict(kink)
+        data["quadrature"] = quadrature
+        assert build(parse_config(data)).lagrangian.cell is RECTANGLE
+    data["quadrature"] = "simpson"
+    with pytest.raises(ConfigError, match="quadrature: Input should be 'triangle'"):
+        parse_config(data)

@@ -78,12 +78,16 @@ def build_scalar(spec: dict) -> ScalarScenario:
     pair = tuple(sides.get(k, "exact") for k in keys)
     initial = spec["initial"]
     model = spec["model"]
+    quadrature = spec.get("quadrature", "triangle")
     if model == "sine-gordon":
         if initial["kind"] != "kink":
             raise ValueError(f"initial.kind of sine-gordon must be kink, got {initial['kind']!r}")
         exact = kink(velocity=float(initial.get("velocity", 0.0)),
                      position=float(initial.get("position", 0.0)))
-        lag, energy = sine_gordon(), sine_gordon_energy
+        lag = sine_gordon(quadrature)
+
+        def energy(phi, g):
+            return sine_gordon_energy(phi, g, quadrature)
     elif model == "wave":
         if initial["kind"] != "pulse":
             raise ValueError(f"initial.kind of wave must be pulse, got {initial['kind']!r}")
@@ -91,10 +95,10 @@ def build_scalar(spec: dict) -> ScalarScenario:
         centre, width = float(initial["centre"]), float(initial["width"])
         exact = dalembert(lambda x: jnp.exp(-(((x - centre) / width) ** 2)), lambda x: 0.0 * x,
                           c=c)
-        lag = wave(c)
+        lag = wave(c, quadrature)
 
         def energy(phi, g, c=c):
-            return wave_energy(phi, g, c)
+            return wave_energy(phi, g, c, quadrature)
     else:
         raise ValueError(f"model must be sine-gordon or wave for a scalar scenario, got {model!r}")
     return ScalarScenario(spec["name"], spec.get("description", ""), lag, grid, exact, energy,
