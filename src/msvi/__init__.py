@@ -8,10 +8,11 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
-from . import equations, models  # noqa: E402
+from . import equations, models, quadrature  # noqa: E402
 from .errors import NewtonError, SingularJacobianError  # noqa: E402
 from .grid import RECTANGLE, TRIANGLE, Cell, Grid  # noqa: E402
 from .lagrangian import DiscreteLagrangian  # noqa: E402
+from .quadrature import discretize  # noqa: E402
 from .solvers import (  # noqa: E402
     NATURAL,
     Natural,
@@ -36,8 +37,10 @@ __all__ = [
     "Prescribed",
     "SingularJacobianError",
     "Solution",
+    "discretize",
     "equations",
     "models",
+    "quadrature",
     "solve_spacetime",
     "space_stepping",
     "time_stepping",

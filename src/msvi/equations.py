@@ -16,6 +16,11 @@ as its vertex ``k``. For the triangle this is, row by row of (3.2):
   ``D_1 L_a^0 + D_3 L_{a-1}^0`` and ``D_2 L_a^{N-1}``;
 * the corners of (3.2).
 
+For the rectangle ``□_a^j = ((j,a),(j+1,a),(j,a+1),(j+1,a+1))`` the same scatter gives the DCEL
+``D_1 L_a^j + D_2 L_a^{j-1} + D_3 L_{a-1}^j + D_4 L_{a-1}^{j-1}``, the zero-traction rows
+``D_1 L_0^j + D_2 L_0^{j-1}`` and ``D_3 L_{A-1}^j + D_4 L_{A-1}^{j-1}``, and the zero-momentum
+rows ``D_1 L_a^0 + D_3 L_{a-1}^0`` and ``D_2 L_a^{N-1} + D_4 L_{a-1}^{N-1}`` (docs/rectangle.md).
+
 Residuals come with a *scale*, the same sum taken over the absolute values of its terms, so
 that ``|R| / scale`` is a relative residual independent of the units of ``L_d``.
 """

@@ -48,6 +48,7 @@ def test_space_stepping_with_zero_momentum_solves_3_6_and_the_dcel(truth):
     assert np.abs(sol.phi - phi).max() > 1e-3  # the truth has other conditions at j = 0, N
 
 
+@pytest.mark.slow
 def test_space_stepping_failure_names_the_node_in_the_original_frame():
     import jax.numpy as jnp
 
@@ -66,7 +67,8 @@ def test_space_stepping_failure_names_the_node_in_the_original_frame():
     np.testing.assert_array_equal(err.phi[:, 0], phi0)
 
 
-@pytest.mark.parametrize("quadrature", RECTANGLE_RULES)
+@pytest.mark.parametrize("quadrature", ["midpoint",
+                                        pytest.param("trapezoidal", marks=pytest.mark.slow)])
 def test_class_A_spacetime_solve_is_reproduced_by_time_stepping(quadrature):
     """The global Newton solve works on rectangles: its solution satisfies (3.2) at every
     free node and is the time march from its first two levels; the march is symplectic on

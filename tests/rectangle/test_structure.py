@@ -47,8 +47,10 @@ CASES = {
 STRING_GRID = Grid(N=30, A=16, dt=0.02, ds=0.05)
 
 
-@pytest.fixture(scope="module", params=[(q, name) for q in RECTANGLE_RULES for name in CASES],
-                ids=lambda p: f"{p[0]}-{p[1]}")
+@pytest.fixture(scope="module", params=[
+    pytest.param((q, name), id=f"{q}-{name}",
+                 marks=[pytest.mark.slow] if name == "coupled" else [])
+    for q in RECTANGLE_RULES for name in CASES])
 def solution(request):
     quadrature, name = request.param
     L, fiber, g, start = CASES[name]
@@ -109,6 +111,7 @@ def test_legendre_transforms_match_at_the_nodes(solution):
                                rtol=0, atol=1e-14 * size.max())
 
 
+@pytest.mark.slow
 def test_evolution_one_forms_are_those_of_L_d_and_N_d(solution):
     """Θ^±_{L_d} (Remark 3.4) and Θ^±_{N_d} (Remark 3.8) from the cell forms are the partial
     derivatives of L_d (3.16) and N_d (3.23) on rectangles."""

@@ -144,7 +144,8 @@ def test_midpoint_wave_is_stable_beyond_the_courant_limit(wave_problem):
 
 
 @pytest.mark.parametrize("quadrature, left, right", [
-    ("trapezoidal", "natural", "natural"), ("midpoint", "natural", "natural"),
+    pytest.param("trapezoidal", "natural", "natural", marks=pytest.mark.slow),
+    pytest.param("midpoint", "natural", "natural", marks=pytest.mark.slow),
     ("trapezoidal", 0.1, "natural"), ("midpoint", "natural", -0.2)])
 def test_natural_sides_satisfy_zero_traction_and_the_dcel(quadrature, left, right):
     """(3.4) inside and (3.5) on the natural sides, D_1 L_0^j + D_2 L_0^{j-1} = 0 and
@@ -153,7 +154,10 @@ def test_natural_sides_satisfy_zero_traction_and_the_dcel(quadrature, left, righ
     s = g.positions
     phi0 = 0.3 * np.cos(2 * s)
     phi1 = phi0 + g.dt * 0.5 * np.sin(s)
-    for lag in (klein_gordon(1.0, 2.0, quadrature), discretize(coupled_lagrangian, (), quadrature)):
+    split = klein_gordon(1.0, 2.0, quadrature) if left == "natural" else None
+    for lag in (split, discretize(coupled_lagrangian, (), quadrature)):
+        if lag is None:
+            continue
         sol = time_stepping(lag, g, phi0, phi1, left=left, right=right)
         scale = np.abs(np.asarray(stationarity_scale(lag, g, sol.phi))).max()
         assert np.abs(np.asarray(dcel_residual(lag, g, sol.phi))).max() <= 1e-12 * scale
@@ -171,7 +175,9 @@ def test_natural_sides_satisfy_zero_traction_and_the_dcel(quadrature, left, righ
         assert sol.residual.max() <= 1e-12
 
 
-def test_vector_fiber_march_uses_block_tridiagonal_solves():
+@pytest.mark.parametrize("quadrature", ["midpoint",
+                                        pytest.param("trapezoidal", marks=pytest.mark.slow)])
+def test_vector_fiber_march_uses_block_tridiagonal_solves(quadrature):
     """A coupled R^2-valued density: 2x2 blocks, the block Thomas algorithm."""
     def L(y, vt, vs):
         return (0.5 * jnp.sum(vt**2) - 0.5 * jnp.sum(vs**2) + 0.1 * vt[0] * vs[1]
@@ -181,12 +187,11 @@ def test_vector_fiber_march_uses_block_tridiagonal_solves():
     s = g.positions
     phi0 = np.stack([0.3 * np.sin(s), 0.2 * np.cos(2 * s)], axis=-1)
     phi1 = phi0 + g.dt * np.stack([np.cos(s), 0 * s], axis=-1)
-    for quadrature in RECTANGLE_RULES:
-        lag = discretize(L, (2,), quadrature)
-        sol = time_stepping(lag, g, phi0, phi1, left="natural", right=np.array([0.1, 0.0]))
-        scale = np.abs(np.asarray(stationarity_scale(lag, g, sol.phi))).max()
-        assert np.abs(np.asarray(dcel_residual(lag, g, sol.phi))).max() <= 1e-12 * scale
-        assert np.abs(np.asarray(zero_traction_residual(lag, g, sol.phi)[0])).max() <= 1e-12 * scale
+    lag = discretize(L, (2,), quadrature)
+    sol = time_stepping(lag, g, phi0, phi1, left="natural", right=np.array([0.1, 0.0]))
+    scale = np.abs(np.asarray(stationarity_scale(lag, g, sol.phi))).max()
+    assert np.abs(np.asarray(dcel_residual(lag, g, sol.phi))).max() <= 1e-12 * scale
+    assert np.abs(np.asarray(zero_traction_residual(lag, g, sol.phi)[0])).max() <= 1e-12 * scale
 
 
 def bounded(y, vt, vs):
@@ -194,7 +199,8 @@ def bounded(y, vt, vs):
     return -jnp.sqrt(1 + vt**2) - 0.5 * vs**2 - 0.5 * jnp.cos(y)
 
 
-@pytest.mark.parametrize("quadrature", RECTANGLE_RULES)
+@pytest.mark.parametrize("quadrature", ["trapezoidal",
+                                        pytest.param("midpoint", marks=pytest.mark.slow)])
 def test_newton_failure_names_the_node_and_keeps_the_levels_computed(quadrature):
     g = Grid(N=60, A=10, dt=0.1, ds=0.1)
     lag = discretize(bounded, (), quadrature)

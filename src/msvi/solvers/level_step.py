@@ -41,34 +41,36 @@ def covers_both_levels(cell) -> bool:
     return sorted(cell.offsets) == [(0, 0), (0, 1), (1, 0), (1, 1)]
 
 
-def _strip_partials(plan):
-    """``(low, high, j) -> [D_k L_a^j for a = 0..A-1]``, each ``(A, m)``, for the cells of
-    the strip between the levels ``low = φ^j`` and ``high = φ^{j+1}``."""
+def _upper_partials(plan):
+    """``(low, high, j) -> (rows, scale)``: the partials ``D_k L_a^j`` of the vertices on the
+    upper level (``dj_k = 1``) of the cells of the strip between ``low = φ^j`` and
+    ``high = φ^{j+1}``, placed at their rows ``a + da_k`` of level ``j+1``."""
     f = plan.lagrangian.flat()
     dt, ds = plan.grid.dt, plan.grid.ds
     offsets = plan.lagrangian.cell.offsets
     n = len(offsets)
     A = plan.grid.A
-    grad = jax.grad(f, argnums=tuple(range(n)))
+    upper = [k for k, (dj, _) in enumerate(offsets) if dj == 1]
+    grad = jax.grad(f, argnums=tuple(upper))
     cells = jax.vmap(lambda *args: grad(*args[:n], dt, ds, *args[n:]),
                      in_axes=(0,) * n + (None, 0))
 
     def strip(low, high, j):
         levels = (low, high)
         values = [levels[dj][da : da + A] for dj, da in offsets]
-        return cells(*values, j, jnp.arange(A))
+        terms = cells(*values, j, jnp.arange(A))
+        return _scatter_some(terms, [offsets[k] for k in upper], A)
 
     return strip
 
 
-def _scatter(terms, offsets, which: int, A: int):
-    """``Σ_{k: dj_k = which} terms_k`` placed at the rows ``a + da_k``, with the scale."""
+def _scatter_some(terms, offsets, A: int):
+    """``Σ_k terms_k`` placed at the rows ``a + da_k``, and the same sum of magnitudes."""
     rows = scale = 0.0
-    for term, (dj, da) in zip(terms, offsets, strict=True):
-        if dj == which:
-            pad = [(da, 1 - da), (0, 0)]
-            rows = rows + jnp.pad(term, pad)
-            scale = scale + jnp.pad(jnp.abs(term), pad)
+    for term, (_, da) in zip(terms, offsets, strict=True):
+        pad = [(da, 1 - da), (0, 0)]
+        rows = rows + jnp.pad(term, pad)
+        scale = scale + jnp.pad(jnp.abs(term), pad)
     return rows, scale
 
 
@@ -84,12 +86,13 @@ def _strip_blocks(plan, low, j, fixed, target):
     n = len(offsets)
     A = plan.grid.A
     m = low.shape[-1]
-    grad = jax.grad(f, argnums=tuple(range(n)))
-    cells = jax.vmap(lambda *args: grad(*args[:n], dt, ds, *args[n:]),
-                     in_axes=(0,) * n + (None, 0))
     a_idx = jnp.arange(A)
     rows_k = [k for k, (dj, _) in enumerate(offsets) if dj == 0]
     cols_l = [k for k, (dj, _) in enumerate(offsets) if dj == 1]
+    # only the partials of the vertices on level j enter the rows of level j
+    grad = jax.grad(f, argnums=tuple(rows_k))
+    cells = jax.vmap(lambda *args: grad(*args[:n], dt, ds, *args[n:]),
+                     in_axes=(0,) * n + (None, 0))
     fixed_col = fixed[:, None]
 
     def at_cells(high_values):
@@ -110,12 +113,12 @@ def _strip_blocks(plan, low, j, fixed, target):
         u = jnp.where(fixed_col, target, u)
         high = [u[offsets[l][1] : offsets[l][1] + A] for l in cols_l]
         terms, lin = jax.linearize(at_cells, high)
-        tangents = jax.vmap(lin)(seeds)          # per vertex k: (len(cols_l) * m, A, m)
-        rows, scale = _scatter(terms, offsets, 0, A)
+        tangents = jax.vmap(lin)(seeds)          # per vertex in rows_k: (len(cols_l) m, A, m)
+        rows, scale = _scatter_some(terms, [offsets[k] for k in rows_k], A)
         bands = [jnp.zeros((A + 1, m, m)) for _ in range(3)]
-        for k in rows_k:
+        for i_k, k in enumerate(rows_k):
             dak = offsets[k][1]
-            t = tangents[k].reshape(len(cols_l), m, A, m)        # [l, c, a, r]
+            t = tangents[i_k].reshape(len(cols_l), m, A, m)      # [l, c, a, r]
             for i, l in enumerate(cols_l):
                 block = jnp.transpose(t[i], (1, 2, 0))            # [a, r, c]
                 band = offsets[l][1] - dak + 1
@@ -130,8 +133,7 @@ def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False)
     them (``φ_A^j`` is unchanged here)."""
     A = plan.grid.A
     offsets = plan.lagrangian.cell.offsets
-    strip = _strip_partials(plan)
-    known, known_scale = _scatter(strip(prev, cur, j - 1), offsets, 1, A)   # from strip j-1
+    known, known_scale = _upper_partials(plan)(prev, cur, j - 1)   # from strip j-1
     fixed = jnp.zeros(A + 1, dtype=bool)
     target = jnp.zeros_like(cur)
     if not plan.left_natural:

@@ -26,15 +26,17 @@ def space_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
     ``j = 0, N`` it is the DEL flow of ``N_d`` (3.24), symplectic by Prop. 3.9.
 
     Args:
-        lagrangian: the discrete density on the triangle.
+        lagrangian: the discrete density (triangle or rectangle cells).
         grid: the spacetime grid; ``grid.A`` space steps are taken.
         phi0, phi1: the slices ``φ_0 = phi[:, 0]`` and ``φ_1 = phi[:, 1]``, each
             ``(N+1, *F)``.
         initial, final: the condition at ``j = 0`` and ``j = N``: ``"natural"`` for the
             zero-momentum condition (3.6), or prescribed values (constant, an array
-            ``(A+1, *F)`` over ``a``, or a function of ``s``). With a natural final condition,
-            ``φ_a^N`` is determined by ``D_2 L_a^{N-1} = 0`` at slice ``a``: the given
-            ``phi1[N]`` is only a first guess and ``φ_A^N`` (in no triangle) is extrapolated.
+            ``(A+1, *F)`` over ``a``, or a function of ``s``). On triangles, with a natural
+            final condition, ``φ_a^N`` is determined by ``D_2 L_a^{N-1} = 0`` at slice ``a``:
+            the given ``phi1[N]`` is only a first guess and ``φ_A^N`` (in no triangle) is
+            extrapolated. On rectangles the zero-momentum rows
+            ``D_2 L_a^{N-1} + D_4 L_{a-1}^{N-1} = 0`` are equations for slice ``a+1``.
         rtol, max_iter, chunk: as for time stepping.
 
     Raises:

@@ -18,22 +18,25 @@ def time_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
                   chunk: int = 256) -> Solution:
     """Solve the DCEL (3.4) level by level from the initial levels ``φ^0, φ^1``.
 
-    Each step solves, node by node, the discrete Legendre-type local equation for
-    ``φ_a^{j+1}`` (see :mod:`msvi.solvers.marching`), by Newton's method with an autodiff
-    Jacobian. With natural conditions on both sides this is the DEL flow of ``L_d`` (3.17),
+    On triangles each step solves, node by node, the discrete Legendre-type local equation
+    for ``φ_a^{j+1}`` (see :mod:`msvi.solvers.marching`), by Newton's method with an autodiff
+    Jacobian. On rectangles each step solves the rows (3.2) of level ``j`` for the whole level
+    ``φ^{j+1}`` at once, a block-tridiagonal system (see :mod:`msvi.solvers.level_step`). With natural conditions on both sides this is the DEL flow of ``L_d`` (3.17),
     symplectic by Prop. 3.5; with values prescribed on both sides, Props. 3.6 and 3.7.
 
     Args:
-        lagrangian: the discrete density on the triangle.
+        lagrangian: the discrete density (triangle or rectangle cells).
         grid: the spacetime grid; ``grid.N`` steps are taken.
         phi0, phi1: the levels ``φ^0`` and ``φ^1``, each of shape ``(A+1, *F)``.
         left, right: the condition at ``a = 0`` and ``a = A``: ``"natural"`` for the
             zero-traction condition (3.5), or prescribed values (a constant of shape ``F``, an
             array ``(N+1, *F)`` over ``j``, a function of ``t``, or a
             :class:`~msvi.solvers.boundary.Prescribed`). Prescribed values are used from
-            ``j = 2`` on; the initial levels are taken as given. With a natural right side,
-            ``φ_A^j`` is determined by (3.5) at level ``j``: the given ``phi1[A]`` is only a
-            first guess, and ``φ_A^N`` (in no triangle) is extrapolated.
+            ``j = 2`` on; the initial levels are taken as given. On triangles, with a natural
+            right side, ``φ_A^j`` is determined by (3.5) at level ``j``: the given ``phi1[A]``
+            is only a first guess, and ``φ_A^N`` (in no triangle) is extrapolated. On
+            rectangles the natural rows are equations for level ``j+1``: nothing is
+            corrected or extrapolated.
         rtol: relative tolerance of the local Newton solves.
         max_iter: most Newton iterations per node and step.
         chunk: steps compiled into one scan; failures are detected at chunk ends.

@@ -1,6 +1,7 @@
 """Discrete Cartan forms and the multisymplectic form formula (Sec. 3.1.2).
 
-On a cell ``Δ = Δ_a^j`` with vertex values ``(y_1, y_2, y_3) = (φ_a^j, φ_a^{j+1}, φ_{a+1}^j)``:
+On a cell ``Δ = Δ_a^j`` with vertex values ``(y_1, y_2, y_3) = (φ_a^j, φ_a^{j+1}, φ_{a+1}^j)``
+(on a rectangle, four values, ``y_4 = φ_{a+1}^{j+1}``, and every sum runs over ``k = 1..4``):
 
     Θ^k(Δ) = D_k L_d dy_k                                                   (3.7)
     dL_d = Θ^1 + Θ^2 + Θ^3                                                   (3.8)

@@ -2,8 +2,9 @@
 
 ``F^k L_d(j¹φ(Δ_a^j)) = (y_k, D_k L_d) ∈ T*M``: the base point is the value at vertex ``k``
 and the covector the partial derivative there. The DCEL (3.4) is the matching of the three
-momenta that meet at a node, ``F^1(Δ_a^j) + F^2(Δ_a^{j-1}) + F^3(Δ_{a-1}^j) = 0``, which is
-:func:`msvi.equations.stationarity` at the interior nodes.
+momenta that meet at a node, ``F^1(Δ_a^j) + F^2(Δ_a^{j-1}) + F^3(Δ_{a-1}^j) = 0`` (on
+rectangles the four momenta ``F^1(□_a^j) + F^2(□_a^{j-1}) + F^3(□_{a-1}^j) + F^4(□_{a-1}^{j-1})``),
+which is :func:`msvi.equations.stationarity` at the interior nodes.
 """
 
 from __future__ import annotations

@@ -6,8 +6,8 @@ maps (3.12) are
 
     <J^k(Δ), ξ_i> = D_k L_d · ξ_{i,M}(y_k),
 
-the local Noether theorem (3.13) says ``J^1 + J^2 + J^3 = 0`` on every cell of an invariant
-density, and the global one (Theorem 3.3) says that the quantity (3.15) ``J_{B,C}^{K,L}``,
+the local Noether theorem (3.13) says ``J^1 + J^2 + J^3 = 0`` (on rectangles
+``J^1 + J^2 + J^3 + J^4 = 0``) on every cell of an invariant density, and the global one (Theorem 3.3) says that the quantity (3.15) ``J_{B,C}^{K,L}``,
 the sum of the ``J^k`` of the cells of the rectangle ``U = {K <= j <= L, B <= a <= C}`` at
 its boundary nodes, vanishes on solutions of the DCEL.
 """
