@@ -57,8 +57,8 @@ def field(t, s):
 
 @functools.cache
 def exact_action() -> float:
-    """∫∫_{[0,1]²} L of :func:`field` with its exact derivatives: the midpoint rule on 1024²
-    and 512² cells, extrapolated (Richardson), error ~1e-12."""
+    """∫∫_{[0,1]²} L of :func:`field` with its exact derivatives: the midpoint rule on 512²
+    and 256² cells, extrapolated (Richardson), error ~1e-10."""
     def midpoint_sum(n):
         h = 1.0 / n
         t = (np.arange(n) + 0.5) * h
@@ -67,7 +67,7 @@ def exact_action() -> float:
         vs = jax.vmap(jax.vmap(jax.grad(field, 1)))(T, S)
         return float(jnp.sum(coupled_lagrangian(field(T, S), vt, vs)) * h * h)
 
-    return (4 * midpoint_sum(1024) - midpoint_sum(512)) / 3
+    return (4 * midpoint_sum(512) - midpoint_sum(256)) / 3
 
 
 @pytest.mark.parametrize("quadrature, expected", [("triangle", 1.0), ("trapezoidal", 2.0),

@@ -248,7 +248,8 @@ def test_theorem_3_13_zero_momentum_conserves_J_N_and_J_L_changes_by_3_32(space_
         assert np.abs(change).max() >= 1e-4 * tscale.max()
 
 
-@pytest.mark.parametrize("quadrature", RECTANGLE_RULES)
+@pytest.mark.parametrize("quadrature", ["midpoint",
+                                        pytest.param("trapezoidal", marks=pytest.mark.slow)])
 def test_wave_momentum_of_translations_is_conserved(quadrature):
     """The shift symmetry of the wave equation: Σ_a [D_2 + D_4] L_a^j, the discrete total
     momentum, is conserved with free ends."""

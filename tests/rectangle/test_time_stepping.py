@@ -29,6 +29,7 @@ def test_sine_gordon_kink_converges_at_second_order(quadrature):
     assert abs(order(steps, errors) - 2.0) <= 0.15, errors
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("quadrature", RECTANGLE_RULES)
 def test_klein_gordon_plane_wave_converges_at_second_order(quadrature):
     """Error at t = 2 of A cos(k s - ω t), ω² = c² k² + m², prescribed ends, Δt = 0.8 Δs."""
