@@ -35,11 +35,12 @@ What is done, in order:
    ``5e-5``, differs from the reference by about 3%. msvi's march is explicit in the strains,
    so its step is bounded by stability much as PyElastica's is. Its second level is the rest
    state advanced consistently to second order (``--start``, see :func:`msvi_levels`).
-3. Timing (best of ``--repeat`` after a first, compiling run): PyElastica at its largest stable
-   step and msvi at its accuracy-chosen step (the 2 s simulation each: the headline ratio),
-   then both at the same step for the cost per step. PyElastica's timed loop only steps
-   (building the system and recording are outside it); msvi's is the whole
-   ``lie_time_stepping`` call, which validates its input and returns the full field history.
+3. Timing (best of ``--repeat`` after a first, compiling run, the two codes alternated run by
+   run): PyElastica at its largest stable step and msvi at its accuracy-chosen step (the 2 s
+   simulation each: the headline ratio), then each at the other's step for the cost per step.
+   PyElastica's timed loop only steps (building the system and recording are outside it);
+   msvi's is the whole ``lie_time_stepping`` call, which validates its input and returns the
+   full field history.
 4. The tip displacement at t = 2 s, the largest tip deflection, and the difference of the two
    codes' tip trajectories; with ``--space-convergence``, the same difference at 40, 80 and
    160 elements over the first second.
@@ -123,16 +124,6 @@ def compare(times_a, tip_a, times_b, tip_b, until=T, samples=2001):
     a = np.stack([np.interp(t, times_a, tip_a[:, k]) for k in range(3)], axis=-1)
     b = np.stack([np.interp(t, times_b, tip_b[:, k]) for k in range(3)], axis=-1)
     return float(np.linalg.norm(a - b, axis=-1).max())
-
-
-def best_of(fn, repeat: int):
-    """``(best wall time, result of the last call)`` over ``repeat`` calls (after none)."""
-    times, out = [], None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - start)
-    return min(times), out
 
 
 # -- msvi ---------------------------------------------------------------------------------
@@ -431,27 +422,38 @@ def main() -> None:
     # 3. timing -----------------------------------------------------------------------------
     rows = []
 
-    def time_msvi(n, label):
+    def timed(fn):
+        start = time.perf_counter()
+        fn()
+        return time.perf_counter() - start
+
+    def time_pair(n_ms, n_pe, label_ms, label_pe):
+        """msvi at ``n_ms`` steps and PyElastica at ``n_pe``, alternated run by run so that
+        both see the same load; best of ``repeat`` each."""
+        runs_ms, runs_pe = [], []
         try:
-            msvi_run(T / n)  # compiles for this grid (or reuses)
-            t, _ = best_of(lambda: msvi_run(T / n), args.repeat)
+            msvi_run(T / n_ms)  # compiles for this grid (or reuses)
         except NewtonError as err:
-            print(f"  msvi at dt = {T / n:.4e}: fails ({err.node}); not timed")
-            return None
-        rows.append(("msvi", label, n, t))
-        return t
+            print(f"  msvi at dt = {T / n_ms:.4e}: fails ({err.node}); not timed")
+            n_ms = None
+        for _ in range(args.repeat):
+            if n_ms is not None:
+                runs_ms.append(timed(lambda: msvi_run(T / n_ms)))
+            if have_pe:
+                runs_pe.append(pyelastica_loop(n_pe))
+        t_ms = min(runs_ms) if runs_ms else None
+        t_pe = min(runs_pe) if runs_pe else None
+        if t_ms is not None:
+            rows.append(("msvi", label_ms, n_ms, t_ms))
+        if t_pe is not None:
+            rows.append(("PyElastica", label_pe, n_pe, t_pe))
+        return t_ms, t_pe
 
-    def time_pe(n, label):
-        t = min(pyelastica_loop(n) for _ in range(args.repeat))
-        rows.append(("PyElastica", label, n, t))
-        return t
-
-    print(f"\ntiming, best of {args.repeat} after compilation:")
-    t_ms = time_msvi(ms_n, "chosen step" if args.msvi_dt else "accuracy-chosen step")
-    t_pe = time_pe(pe_n, "largest stable step") if have_pe else None
+    print(f"\ntiming, best of {args.repeat} after compilation (msvi and PyElastica alternated):")
+    t_ms, t_pe = time_pair(ms_n, pe_n, "chosen step" if args.msvi_dt else "accuracy-chosen step",
+                           "largest stable step")
     if have_pe and pe_n != ms_n:
-        time_msvi(pe_n, "PyElastica's step")
-        time_pe(ms_n, "msvi's step")
+        time_pair(pe_n, ms_n, "PyElastica's step", "msvi's step")
     print(f"{'code':>10s} {'step':>22s} {'dt [s]':>11s} {'steps':>7s} {'wall [s]':>9s} "
           f"{'us/step':>8s}")
     for code, label, n, t in rows:
