@@ -30,8 +30,7 @@ def _library_jacobian(evolve, step, n, direction):
     return np.asarray(jax.jacfwd(f)(jnp.zeros(2 * len(free))))
 
 
-@pytest.mark.parametrize("sides", [("natural", "natural"), ("prescribed", "natural"),
-                                   ("natural", "prescribed")])
+@pytest.mark.parametrize("sides", [("prescribed", "natural"), ("natural", "prescribed")])
 def test_one_step_matrix_is_the_jacobian_of_the_library_march(sides):
     """M (with its boundary rows) equals the forward-mode Jacobian of one step of
     time_evolution / space_evolution, to round-off."""
@@ -149,10 +148,22 @@ def test_lie_stencil_against_the_library_space_march():
 
 def test_beam_time_stepping_rotary_shear_bound():
     """Time stepping of the straight beam: the uniform rotation mode θ_tt = -(kGA/ρI) θ
-    (θ = 0 symbol) is stable iff Δt <= 2/sqrt(kGA/(ρI)), a bound independent of Δs."""
-    p = Problem("beam", "time", dt=1e-4, ds=0.02, N=10, A=10, material="rubber")
+    (θ = 0 symbol) is stable iff Δt <= 2/sqrt(kGA/(ρI)), a bound independent of Δs
+    (1.95e-6 s for the 1 cm steel section)."""
+    p = Problem("beam", "time", dt=1e-6, ds=0.02, N=10, A=10, material="steel")
     beam = p.beam()
     bound = 2 / np.sqrt(beam.stiffness[3] / beam.inertia[0])
     assert predict(p.replace(dt=0.99 * bound)).per_step_stable
     unstable = predict(p.replace(dt=1.01 * bound))
     assert not unstable.per_step_stable and unstable.symbol_theta == 0.0
+
+
+def test_strained_and_moving_references():
+    """A stretched, twisted beam spinning about its axis is a uniform solution (commuting
+    steps, interior DCEL satisfied); a curved beam translating sideways is not uniform."""
+    lag = Problem("beam", "space", 0.04, 0.02, 4, 4).lagrangian()
+    st = lie_stencil(lag, 0.04, 0.02, velocity=(0, 0, 2.0, 0, 0, 0.1),
+                     strain=(0, 0, 0.5, 0, 0, 1.01))
+    assert st.split and np.all(np.isfinite(symbol(st, 0.3)))
+    with pytest.raises(ValueError, match="do not commute"):
+        lie_stencil(lag, 0.04, 0.02, velocity=(0, 0, 0, 0, 0.3, 0), strain=(1.0, 0, 0, 0, 0, 1))

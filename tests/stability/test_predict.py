@@ -56,7 +56,7 @@ def test_cli_predict_json_and_text():
     assert out.exit_code == 0, out.output
     d = json.loads(out.output)
     assert d["per_step_stable"] is False and d["courant"]["c"] == pytest.approx(1.002)
-    out = runner.invoke(stability, ["predict", "seed-beam"])
+    out = runner.invoke(stability, ["predict", "seed-fig8-L6"])
     assert out.exit_code == 0, out.output
     assert "space stepping" in out.output and "verdict" in out.output
     out = runner.invoke(stability, ["predict", "--model", "wave"])

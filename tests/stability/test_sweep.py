@@ -13,7 +13,7 @@ from msvi.stability.sweep import MapSpec, sweep
 
 def _spec(**kw):
     # c dt/ds = 0.8 and 1.25: time stepping stable/unstable, space stepping the reverse
-    base = Problem("wave", "time", dt=0.04, ds=0.05, N=24, A=12, c=1.0)
+    base = Problem("wave", "time", dt=0.04, ds=0.05, N=20, A=20, c=1.0)
     return MapSpec(base, dts=(0.04, 0.0625), dss=(0.05,), param="direction",
                    values=("time", "space"), name="small", **kw)
 
@@ -22,25 +22,31 @@ def _values(ds):
     return {k: np.asarray(ds[k]) for k in ds.data_vars}
 
 
-def test_serial_map_verdicts_and_files(tmp_path):
-    res = sweep(_spec(), tmp_path / "m", serial=True, progress=False)
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("serial") / "m"
+    return folder, sweep(_spec(), folder, serial=True, progress=False)
+
+
+def test_serial_map_verdicts_and_files(serial):
+    folder, res = serial
     assert res.complete and len(res.computed) == 4 and res.skipped == []
     ds = res.dataset
     # [direction, dt, ds]: time stepping unstable iff c dt > ds; space stepping iff c dt < ds
     assert ds["predicted_unstable"].values[:, :, 0].tolist() == [[0, 1], [1, 0]]
     assert ds["observed_unstable"].values[:, :, 0].tolist() == [[0, 1], [1, 0]]
     assert ds.attrs["agreement"] == 1.0
-    back = read_netcdf(tmp_path / "m" / "map.nc")
+    back = read_netcdf(folder / "map.nc")
     assert np.array_equal(back["predicted_unstable"].values, ds["predicted_unstable"].values)
     with pytest.raises(FileExistsError, match="resume"):
-        sweep(_spec(), tmp_path / "m", serial=True, progress=False)
+        sweep(_spec(), folder, serial=True, progress=False)
     with pytest.raises(ValueError, match="different map"):
-        sweep(_spec(seed=5), tmp_path / "m", serial=True, progress=False, resume=True)
+        sweep(_spec(seed=5), folder, serial=True, progress=False, resume=True)
 
 
-def test_local_cluster_equals_serial_and_resume_skips_finished_cells(tmp_path):
+def test_local_cluster_equals_serial_and_resume_skips_finished_cells(serial, tmp_path):
     spec = _spec()
-    serial = sweep(spec, tmp_path / "serial", serial=True, progress=False)
+    serial_folder, serial = serial
     # interrupted after 2 cells (a cell budget), then resumed on a LocalCluster of 2 workers
     first = sweep(spec, tmp_path / "dask", serial=True, progress=False, max_cells=2)
     assert not first.complete and len(first.computed) == 2
@@ -56,6 +62,6 @@ def test_local_cluster_equals_serial_and_resume_skips_finished_cells(tmp_path):
         assert np.array_equal(a[key], b[key], equal_nan=True), key
     for cell in spec.cells():
         name = "_".join(map(str, cell)) + ".json"
-        x = json.loads((tmp_path / "serial" / "cells" / name).read_text())
+        x = json.loads((serial_folder / "cells" / name).read_text())
         y = json.loads((tmp_path / "dask" / "cells" / name).read_text())
         assert x == y

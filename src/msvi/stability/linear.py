@@ -132,23 +132,23 @@ class Stencil:
 
 def _jacobians(term_fns, m: int):
     """``(values, jacobians)`` at ``ζ = 0`` of the three terms, each a function
-    ``(z0, z1, z2, dt, ds) -> (m,)`` of the three vertex perturbations; one compiled program
-    per model, the steps traced."""
+    ``(z0, z1, z2, dt, ds, *ref) -> (m,)`` of the three vertex perturbations; one compiled
+    program per model, the steps and the reference traced."""
 
     @jax.jit
-    def run(dt, ds):
+    def run(dt, ds, *ref):
         zero = jnp.zeros(m)
         vals, jacs = {}, {}
         for name, fn in term_fns.items():
-            vals[name] = fn(zero, zero, zero, dt, ds)
-            jacs[name] = jax.jacfwd(fn, argnums=(0, 1, 2))(zero, zero, zero, dt, ds)
+            vals[name] = fn(zero, zero, zero, dt, ds, *ref)
+            jacs[name] = jax.jacfwd(fn, argnums=(0, 1, 2))(zero, zero, zero, dt, ds, *ref)
         return vals, jacs
 
     return run
 
 
-def _assemble(run, dt: float, ds: float, m: int, what: str) -> dict:
-    vals, jacs = run(dt, ds)
+def _assemble(run, dt: float, ds: float, m: int, what: str, *ref) -> dict:
+    vals, jacs = run(dt, ds, *ref)
     values = [np.asarray(v) for v in vals.values()]
     total, size = np.abs(sum(values)), sum(np.abs(v) for v in values)
     if np.any(total > 1e-9 * np.maximum(size, 1e-300)) and np.max(total) > 1e-12:
@@ -189,12 +189,11 @@ def scalar_stencil(lagrangian, dt: float, ds: float, state=0.0) -> Stencil:
 
 
 @functools.lru_cache(maxsize=64)
-def _lie_program(lagrangian, xi_bar: tuple, eta_bar: tuple):
+def _lie_program(lagrangian):
     group, tau, d = lagrangian.group, lagrangian.retraction, lagrangian.dim
-    xi_bar, eta_bar = jnp.asarray(xi_bar), jnp.asarray(eta_bar)
     eye = jnp.eye(lagrangian.matrix_size)
 
-    def cell(z0, z1, z2, dt, ds):
+    def cell(z0, z1, z2, dt, ds, xi_bar, eta_bar):
         X, Y = tau.tau(dt * xi_bar), tau.tau(ds * eta_bar)
         inv0 = group.inverse(tau.tau(z0))
         xi = tau.tau_inv(inv0 @ X @ tau.tau(z1)) / dt
@@ -202,16 +201,18 @@ def _lie_program(lagrangian, xi_bar: tuple, eta_bar: tuple):
         d_g, mu, lam = lagrangian.momenta(eye, xi, eta, dt, ds)
         return d_g, mu, lam, xi, eta
 
-    def t1(z0, z1, z2, dt, ds):
-        d_g, mu, lam, _, _ = cell(z0, z1, z2, dt, ds)
-        return mu / dt + lam / ds - d_g
+    def t1(z0, z1, z2, *args):
+        d_g, mu, lam, _, _ = cell(z0, z1, z2, *args)
+        return mu / args[0] + lam / args[1] - d_g
 
-    def t2(zm, z0, zr, dt, ds):   # cell (j-1, a): vertices (j-1,a), (j,a), (j-1,a+1)
-        _, mu, _, xi, _ = cell(zm, z0, zr, dt, ds)
+    def t2(zm, z0, zr, *args):   # cell (j-1, a): vertices (j-1,a), (j,a), (j-1,a+1)
+        _, mu, _, xi, _ = cell(zm, z0, zr, *args)
+        dt = args[0]
         return -group.coAd(tau.tau(dt * xi), mu) / dt
 
-    def t3(zl, zu, z0, dt, ds):   # cell (j, a-1): vertices (j,a-1), (j+1,a-1), (j,a)
-        _, _, lam, _, eta = cell(zl, zu, z0, dt, ds)
+    def t3(zl, zu, z0, *args):   # cell (j, a-1): vertices (j,a-1), (j+1,a-1), (j,a)
+        _, _, lam, _, eta = cell(zl, zu, z0, *args)
+        ds = args[1]
         return -group.coAd(tau.tau(ds * eta), lam) / ds
 
     return _jacobians({"T1": t1, "T2": t2, "T3": t3}, d)
@@ -252,9 +253,9 @@ def lie_stencil(lagrangian, dt: float, ds: float, velocity=None, strain=None,
     if comm > 1e-12:
         raise ValueError(f"the reference steps tau(dt*velocity) and tau(ds*strain) do not commute "
                          f"(|XY - YX| = {comm:.2e}): the reference is not uniform")
-    program = _lie_program(lagrangian, tuple(xi_bar.tolist()), tuple(eta_bar.tolist()))
-    terms = _assemble(program, dt, ds, d, f"the reference (velocity {xi_bar.tolist()}, strain "
-                      f"{eta_bar.tolist()})")
+    terms = _assemble(_lie_program(lagrangian), dt, ds, d, f"the reference (velocity "
+                      f"{xi_bar.tolist()}, strain {eta_bar.tolist()})", jnp.asarray(xi_bar),
+                      jnp.asarray(eta_bar))
     if names is None:
         names = (("omega1", "omega2", "omega3", "v1", "v2", "v3") if d == 6
                  else tuple(f"omega{i + 1}" for i in range(d)))
