@@ -107,9 +107,9 @@ class _Chunks:
         if self.checkpoint is not None:
             self.checkpoint(state)
         if self.log is not None:
-            lo = max(self.done, 1)
-            res = state.residual[lo - 1:]
-            its = state.iterations[lo - 1:]
+            lo = self.done + 1
+            res = state.residual[self.done:]
+            its = state.iterations[self.done:]
             now = time.perf_counter()
             self.log(f"steps {lo}..{steps}: largest relative residual "
                      f"{res.max() if res.size else 0.0:.2e}, Newton iterations "
@@ -194,23 +194,25 @@ def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log):
                "model": config.model, "msvi_version": _version(),
                "direction": scenario.direction, "status": "ok",
                "N": grid.N, "A": grid.A, "dt": grid.dt, "ds": grid.ds}
+    total = (grid.N if scenario.direction == "time" else grid.A) - 1
+    chunks = _Chunks(total, 0, progress, log, None,
+                     "step" if scenario.direction == "time" else "slice")
     clock = time.perf_counter()
     try:
-        solution = scenario.run()
+        solution = scenario.run(on_chunk=chunks)
     except NewtonError as err:
         summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
                                                  "iterations": err.iterations,
                                                  "message": str(err)})
         solution = _partial(grid, err.phi, scenario.direction, f"{scenario.direction} stepping",
                             {})
+    finally:
+        chunks.close()
     summary["wall_time_s"] = time.perf_counter() - clock
     out.mkdir(parents=True, exist_ok=True)
     if solution is not None:
         if solution.residual.size:
             summary["largest_newton_residual"] = float(solution.residual.max())
-            if log:
-                log(f"largest relative residual {solution.residual.max():.2e}, Newton "
-                    f"iterations {solution.iterations.max()}")
         summary.update(scenario.figures(solution))
         energy = scenario.energy(solution.phi, solution.grid)
         dataset = scalar_dataset(solution, energy=energy, config=as_dict(config))

@@ -197,14 +197,24 @@ def _run_chunk(plan: _Plan, prev, cur, js, left_vals, right_vals):
     return prev, cur, out
 
 
+class Progress(NamedTuple):
+    """What ``on_chunk`` receives after each chunk: the levels ``0..level`` are computed
+    (march frame); ``residual``, ``iterations``: those of the steps ``1..level-1``."""
+
+    level: int
+    residual: np.ndarray
+    iterations: np.ndarray
+
+
 def march(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left, right, *,
           rtol: float, max_iter: int, chunk: int, node_of=lambda j, a: (j, a),
-          level_name: str = "level") -> MarchResult:
+          level_name: str = "level", on_chunk=None) -> MarchResult:
     """March the DCEL from ``phi0, phi1`` (shape ``(A+1, m)``) over ``grid.N`` steps.
 
     ``node_of`` maps march-frame nodes to the caller's frame for error messages. Raises
     :class:`~msvi.errors.NewtonError` at the first node whose solve fails, keeping the levels
-    computed before it.
+    computed before it. ``on_chunk(progress)`` is called after every chunk with a
+    :class:`Progress` (progress reports).
     """
     N, A = grid.N, grid.A
     m = lagrangian.fiber_size
@@ -235,6 +245,9 @@ def march(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left, right, *
             node = node_of(j, a)
             raise march_failure(node, float(rel[good]), int(its[good]), rtol, level_name,
                                 phi[: j + 1].copy())
+        if on_chunk is not None:
+            level = start + count
+            on_chunk(Progress(level, residual[: level - 1], iterations[: level - 1]))
         if count < chunk:
             break
     if isinstance(right, Natural) and lagrangian.cell is TRIANGLE:

@@ -17,7 +17,7 @@ __all__ = ["space_stepping"]
 
 def space_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
                    initial="natural", final="natural", rtol: float = 1e-12,
-                   max_iter: int = 25, chunk: int = 256) -> Solution:
+                   max_iter: int = 25, chunk: int = 256, on_chunk=None) -> Solution:
     """Solve the DCEL (3.4) slice by slice from the space slices ``φ_0, φ_1``.
 
     The mirror image of :func:`~msvi.solvers.time_stepping.time_stepping`: it is that march
@@ -37,7 +37,8 @@ def space_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
             the given ``phi1[N]`` is only a first guess and ``φ_A^N`` (in no triangle) is
             extrapolated. On rectangles the zero-momentum rows
             ``D_2 L_a^{N-1} + D_4 L_{a-1}^{N-1} = 0`` are equations for slice ``a+1``.
-        rtol, max_iter, chunk: as for time stepping.
+        rtol, max_iter, chunk, on_chunk: as for time stepping (``on_chunk`` sees the
+            slices reached).
 
     Raises:
         NewtonError: names the node ``(j, a)`` and keeps the slices ``phi[:, :a+1]``.
@@ -52,7 +53,7 @@ def space_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
         result = march(lagrangian.transposed(), grid.transposed(), phi0, phi1,
                        as_condition(initial, "j=0"), as_condition(final, "j=N"), rtol=rtol,
                        max_iter=max_iter, chunk=chunk, node_of=lambda a, j: (j, a),
-                       level_name="slice")
+                       level_name="slice", on_chunk=on_chunk)
     except NewtonError as err:
         kept = np.swapaxes(err.phi, 0, 1).reshape(grid.N + 1, -1, *F)
         raise NewtonError(str(err), node=err.node, residual=err.residual,

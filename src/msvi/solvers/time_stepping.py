@@ -15,7 +15,7 @@ __all__ = ["time_stepping"]
 
 def time_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
                   left="natural", right="natural", rtol: float = 1e-12, max_iter: int = 25,
-                  chunk: int = 256) -> Solution:
+                  chunk: int = 256, on_chunk=None) -> Solution:
     """Solve the DCEL (3.4) level by level from the initial levels ``φ^0, φ^1``.
 
     On triangles each step solves, node by node, the discrete Legendre-type local equation
@@ -40,6 +40,8 @@ def time_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
         rtol: relative tolerance of the local Newton solves.
         max_iter: most Newton iterations per node and step.
         chunk: steps compiled into one scan; failures are detected at chunk ends.
+        on_chunk: called after every chunk with a :class:`msvi.solvers.marching.Progress`
+            (the level reached and the residuals so far), e.g. for a progress bar.
 
     Returns:
         a :class:`Solution` with ``phi`` of shape ``(N+1, A+1, *F)``.
@@ -56,7 +58,8 @@ def time_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
     phi1 = check_slice(phi1, shape, "phi1").reshape(grid.A + 1, m)
     try:
         result = march(lagrangian, grid, phi0, phi1, as_condition(left, "a=0"),
-                       as_condition(right, "a=A"), rtol=rtol, max_iter=max_iter, chunk=chunk)
+                       as_condition(right, "a=A"), rtol=rtol, max_iter=max_iter, chunk=chunk,
+                       on_chunk=on_chunk)
     except NewtonError as err:
         kept = err.phi.reshape(-1, grid.A + 1, *F)
         raise NewtonError(str(err), node=err.node, residual=err.residual,
