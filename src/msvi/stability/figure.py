@@ -39,11 +39,12 @@ def map_figure(dataset, path) -> Path:
         pu = np.asarray(dataset["predicted_unstable"][p])
         ou = np.asarray(dataset["observed_unstable"][p])
         T, S = np.meshgrid(dts, dss, indexing="ij")
-        for flag, marker, label in ((0, "o", "observed stable"), (1, "x", "observed unstable")):
-            sel = ou == flag
-            ax.scatter(T[sel], S[sel], marker=marker, s=18, c="w", linewidths=1.0,
-                       edgecolors="w" if marker == "o" else None,
-                       facecolors="none" if marker == "o" else None, label=label)
+        sel = ou == 0
+        ax.scatter(T[sel], S[sel], marker="o", s=18, facecolors="none", edgecolors="w",
+                   linewidths=1.0, label="observed stable")
+        sel = ou == 1
+        ax.scatter(T[sel], S[sel], marker="x", s=18, color="w", linewidths=1.0,
+                   label="observed unstable")
         bad = (pu >= 0) & (ou >= 0) & (pu != ou)
         if np.any(bad):
             ax.scatter(T[bad], S[bad], marker="s", s=70, facecolors="none", edgecolors="r",
