@@ -34,7 +34,8 @@ def map_figure(dataset, path) -> Path:
         shown = np.clip(np.where(np.isfinite(g), g, 99.0), 0.0, 3 * logK)
         mesh = ax.pcolormesh(dts, dss, shown, shading="nearest", cmap="viridis",
                              vmin=0.0, vmax=3 * logK)
-        if np.nanmin(g) < logK < np.nanmax(np.where(np.isfinite(g), g, 1e300)):
+        if (min(g.shape) >= 2
+                and np.nanmin(g) < logK < np.nanmax(np.where(np.isfinite(g), g, 1e300))):
             ax.contour(dts, dss, shown, levels=[logK], colors="k", linewidths=1.5)
         pu = np.asarray(dataset["predicted_unstable"][p])
         ou = np.asarray(dataset["observed_unstable"][p])
