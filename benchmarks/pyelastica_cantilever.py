@@ -356,7 +356,9 @@ def main() -> None:
     else:
         logging.getLogger("elastica").setLevel(logging.WARNING)
         warnings.filterwarnings("ignore", module="elastica")
-        print(f"PyElastica {getattr(ea, '__version__', '?')} (numba compiles on first use)")
+        from importlib.metadata import version
+
+        print(f"PyElastica {version('pyelastica')} (numba compiles on first use)")
 
     # 1. PyElastica's largest stable step -------------------------------------------------
     pe_n = pe_times = pe_tipv = None
