@@ -329,6 +329,11 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
     return g, residual, iterations, rates
 
 
+def _is_rectangle(lagrangian) -> bool:
+    from .rectangle import LieRectangleLagrangian
+    return isinstance(lagrangian, LieRectangleLagrangian)
+
+
 def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="natural",
                       right="natural", rtol: float = 1e-12, max_iter: int = 25,
                       chunk: int = 256, on_chunk=None,
@@ -345,7 +350,19 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     The march runs ``chunk`` steps per compiled call. ``on_chunk(state)`` is called after each
     with a :class:`MarchState` (progress reports, checkpoints); ``resume=state`` continues a
     march from such a state (same lagrangian, grid, data and ``chunk``) instead of level 1.
+
+    A :class:`~msvi.lie.rectangle.LieRectangleLagrangian` is marched by
+    :func:`msvi.lie.rectangle_marching.rectangle_time_stepping` (one banded Newton solve per
+    level; ``info["xi"]`` then has the velocities of all ``A+1`` time edges; ``on_chunk``
+    receives ``{"level", "g", "xi"}``; ``resume`` is not available for rectangles).
     """
+    if _is_rectangle(lagrangian):
+        if resume is not None:
+            raise ValueError("resume is not available for rectangle cells; rerun the march")
+        from .rectangle_marching import rectangle_time_stepping
+        return rectangle_time_stepping(lagrangian, grid, g0, g1, left=left, right=right,
+                                       rtol=rtol, max_iter=max_iter, chunk=chunk,
+                                       on_chunk=on_chunk)
     g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                              as_condition(right, "a=A"), rtol, max_iter, chunk,
                              node_of=lambda j, a: (j, a), level_name="level",
@@ -361,7 +378,13 @@ def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial
     zero-momentum conditions (4.9) or prescribed elements over ``a``. ``info["eta"]``: the
     strains ``η_a^j`` ``(N, A, dim)`` solved for. ``on_chunk(state)`` is called after each
     ``chunk`` of slices with the :class:`MarchState` of the transposed march (its ``level``
-    is the slice ``a`` reached)."""
+    is the slice ``a`` reached). Rectangle densities go to
+    :func:`msvi.lie.rectangle_marching.rectangle_space_stepping`."""
+    if _is_rectangle(lagrangian):
+        from .rectangle_marching import rectangle_space_stepping
+        return rectangle_space_stepping(lagrangian, grid, g0, g1, initial=initial, final=final,
+                                        rtol=rtol, max_iter=max_iter, chunk=chunk,
+                                        on_chunk=on_chunk)
     try:
         g, res, its, eta = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
                              as_condition(initial, "j=0"), as_condition(final, "j=N"), rtol,

@@ -10,6 +10,12 @@ and the gravity potential per unit length ``Π(g) = -ρ A <a_g, r>`` for the gra
 acceleration ``a_g`` (e.g. ``(0, 0, -9.81)``) and the centroid ``r`` of ``g = (Λ, r)``. The
 triangle density is ``l_d = Δt Δs l(ξ_a^j, η_a^j)`` at ``g = g_a^j``: its units are J·s, so the
 momentum maps and energies below come out in SI units.
+
+``quadrature`` selects the cell: ``"triangle"`` (the paper's, above), or the rectangle
+quadratures of :mod:`msvi.lie.rectangle` applied to the same ``l``: ``"trapezoidal"``
+(``Δt Δs/4 Σ_{p,q} l(g_pq, ξ_q, η_p)`` over the four corners) and ``"midpoint"`` (the box
+scheme, ``Δt Δs [K(ξ̄) - Φ(η̄) - ¼ Σ_{p,q} Π(g_pq)]`` with the edge averages
+``ξ̄ = (ξ_0 + ξ_1)/2``, ``η̄ = (η_0 + η_1)/2``).
 """
 
 from __future__ import annotations
@@ -22,23 +28,31 @@ import numpy as np
 
 from ...lie import Cayley, Retraction, se3
 from ...lie.lagrangian import LieLagrangian
+from ...lie.rectangle import LieRectangleLagrangian
 from .section import CrossSection, Material
 
-__all__ = ["Beam", "E6"]
+__all__ = ["Beam", "E6", "QUADRATURES"]
+
+QUADRATURES = ("triangle", "trapezoidal", "midpoint")
 
 E6 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Beam:
-    """A beam of ``material`` and ``section`` under ``gravity`` [m/s²]."""
+    """A beam of ``material`` and ``section`` under ``gravity`` [m/s²], discretized by the
+    cells of ``quadrature`` (:data:`QUADRATURES`)."""
 
     material: Material
     section: CrossSection
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     retraction: Retraction = dataclasses.field(default_factory=lambda: Cayley(se3))
+    quadrature: str = "triangle"
 
     def __post_init__(self) -> None:
+        if self.quadrature not in QUADRATURES:
+            raise ValueError(f"quadrature must be one of {QUADRATURES}, got "
+                             f"{self.quadrature!r}")
         grav = tuple(float(x) for x in self.gravity)
         if len(grav) != 3 or not all(np.isfinite(grav)):
             raise ValueError(f"gravity must be three finite numbers, got {self.gravity!r}")
@@ -81,11 +95,25 @@ class Beam:
         r = g[..., :3, 3]
         return -self.material.rho * self.section.A * jnp.sum(jnp.asarray(self.gravity) * r, axis=-1)
 
+    def continuous(self, g, xi, eta):
+        """``l(g, ξ, η) = K(ξ) - Φ(η) - Π(g)`` (5.1) per unit time and length [J/m]."""
+        return self.kinetic(xi) - self.strain_energy(eta) - self.potential(g)
+
+    @property
+    def name(self) -> str:
+        return f"beam({self.material.name}, {self.section.name})"
+
     @functools.cached_property
-    def lagrangian(self) -> LieLagrangian:
-        """The trivialized triangle density ``Δt Δs l(ξ, η)`` of (5.1) (built once, so that
-        compiled solvers are reused)."""
+    def lagrangian(self) -> LieLagrangian | LieRectangleLagrangian:
+        """The trivialized density of (5.1) on the cells of :attr:`quadrature`: the triangle's
+        ``Δt Δs l(ξ, η)`` (a :class:`~msvi.lie.LieLagrangian`) or a
+        :class:`~msvi.lie.rectangle.LieRectangleLagrangian` (built once, so that compiled
+        solvers are reused)."""
         invariant = not any(self.gravity)
+        if self.quadrature != "triangle":
+            return LieRectangleLagrangian(self.continuous, self.retraction, self.quadrature,
+                                          invariant=invariant,
+                                          name=f"{self.name} {self.quadrature}")
 
         def density(g, xi, eta, dt, ds):
             return dt * ds * (self.kinetic(xi) - self.strain_energy(eta) - self.potential(g))

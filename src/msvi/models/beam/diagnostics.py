@@ -8,6 +8,13 @@
   spatial frame, ``(angular, linear)`` [kg m²/s, kg m/s]; ``J_N = Σ_j J^3(Δ_a^j)
   = Σ_j Δt Ad*_{(g_a^j)^{-1}} λ_a^j``, the time integral of the force and moment transmitted
   through the section ``a``.
+
+For a beam on rectangle cells (``quadrature`` trapezoidal or midpoint) the energies are the
+same quadratures of the energy densities ``K + Φ + Π`` and ``-K - <C(η-E6), E6> - Φ + Π`` over
+the strip of cells ``j`` (slice strip ``a``), approximations at ``t_{j+1/2}`` (``s_{a+1/2}``),
+and the momentum maps those of :func:`msvi.lie.rectangle.rectangle_momentum_maps`; ``xi``
+then has the shape ``(N, A+1, 6)`` of the rectangle march's ``info["xi"]`` and ``eta`` that
+of its ``info["eta"]``, ``(N+1, A, 6)``.
 """
 
 from __future__ import annotations
@@ -24,9 +31,34 @@ from .density import E6, Beam
 __all__ = ["time_energy", "space_energy", "momentum_maps", "strain_range"]
 
 
+def _rectangle_rates(beam, grid, g):
+    from ...lie.rectangle import _strains, rectangle_velocities
+
+    g = jnp.asarray(g)
+    return g, rectangle_velocities(beam.lagrangian, grid, g), _strains(beam.lagrangian, grid, g)
+
+
+def _rectangle_quadrature(beam, density, g, xi, eta):
+    """``¼ Σ_{p,q} density(g_pq, ξ_q, η_p)`` (trapezoidal) or at the averaged rates
+    (midpoint, the ``g`` part averaged over the corners), ``(N, A)``."""
+    gs = (g[:-1, :-1], g[1:, :-1], g[:-1, 1:], g[1:, 1:])
+    x0, x1, e0, e1 = xi[:, :-1], xi[:, 1:], eta[:-1], eta[1:]
+    if beam.quadrature == "trapezoidal":
+        pairs = ((x0, e0), (x0, e1), (x1, e0), (x1, e1))
+    else:
+        pairs = ((0.5 * (x0 + x1), 0.5 * (e0 + e1)),) * 4
+    return 0.25 * sum(density(gk, x, e) for gk, (x, e) in zip(gs, pairs, strict=True))
+
+
 def time_energy(beam: Beam, grid: Grid, g) -> np.ndarray:
-    """``E_L`` (5.4) at each level ``j = 0..N-1``."""
+    """``E_L`` (5.4) at each level ``j = 0..N-1`` (rectangles: of each strip of cells)."""
     lag = beam.lagrangian
+    if beam.quadrature != "triangle":
+        g, xi, eta = _rectangle_rates(beam, grid, g)
+        density = _rectangle_quadrature(
+            beam, lambda gk, x, e: beam.kinetic(x) + beam.strain_energy(e) + beam.potential(gk),
+            g, xi, eta)
+        return np.asarray(grid.ds * jnp.sum(density, axis=1))
     xi = velocities(lag, grid, g)[:, :-1]
     eta = strains(lag, grid, g)[:-1]
     density = beam.kinetic(xi) + beam.strain_energy(eta) + beam.potential(jnp.asarray(g)[:-1, :-1])
@@ -34,8 +66,17 @@ def time_energy(beam: Beam, grid: Grid, g) -> np.ndarray:
 
 
 def space_energy(beam: Beam, grid: Grid, g) -> np.ndarray:
-    """``E_N`` (5.5) at each slice ``a = 0..A-1``."""
+    """``E_N`` (5.5) at each slice ``a = 0..A-1`` (rectangles: of each slice strip)."""
     lag = beam.lagrangian
+    if beam.quadrature != "triangle":
+        g, xi, eta = _rectangle_rates(beam, grid, g)
+        e6 = jnp.asarray(E6)
+
+        def h(gk, x, e):
+            axial = jnp.sum(jnp.asarray(beam.stiffness) * (e - e6) * e6, axis=-1)
+            return -beam.kinetic(x) - axial - beam.strain_energy(e) + beam.potential(gk)
+
+        return np.asarray(grid.dt * jnp.sum(_rectangle_quadrature(beam, h, g, xi, eta), axis=0))
     xi = velocities(lag, grid, g)[:, :-1]
     eta = strains(lag, grid, g)[:-1]
     stress_axial = jnp.sum(jnp.asarray(beam.stiffness) * (eta - jnp.asarray(E6)) * jnp.asarray(E6), axis=-1)
@@ -48,6 +89,14 @@ def momentum_maps(beam: Beam, grid: Grid, g, xi=None, eta=None):
     """``(J_L, J_N, J_L scale, J_N scale)``: ``J_L^+`` per level ``(N, 6)`` and ``J_N^+`` per
     slice ``(A, 6)``, with the sums of the magnitudes of their terms. Pass the ``xi``
     (``eta``) of a time (space) march to use the rates it solved for."""
+    if beam.quadrature != "triangle":
+        from ...grid import RECTANGLE
+        from ...lie.rectangle import rectangle_momentum_maps
+
+        J = rectangle_momentum_maps(beam.lagrangian, grid, g, xi=xi, eta=eta)
+        _, JL, sl = time_momenta(J, RECTANGLE)
+        _, JN, sn = space_momenta(J, RECTANGLE)
+        return np.asarray(JL), np.asarray(JN), np.asarray(sl), np.asarray(sn)
     J = lie_momentum_maps(beam.lagrangian, grid, g, xi=xi, eta=eta)
     _, JL, sl = time_momenta(J)
     _, JN, sn = space_momenta(J)
@@ -57,7 +106,10 @@ def momentum_maps(beam: Beam, grid: Grid, g, xi=None, eta=None):
 def strain_range(beam: Beam, grid: Grid, g) -> dict:
     """The largest strains reached: bending/twist ``|Ω|`` [1/m], shear ``|Γ_12|`` and axial
     ``|Γ_3 - 1|``."""
-    eta = np.asarray(strains(beam.lagrangian, grid, g))
+    if beam.quadrature != "triangle":
+        eta = np.asarray(_rectangle_rates(beam, grid, g)[2])
+    else:
+        eta = np.asarray(strains(beam.lagrangian, grid, g))
     return {"curvature": float(np.abs(eta[..., :3]).max()),
             "shear": float(np.abs(eta[..., 3:5]).max()),
             "axial": float(np.abs(eta[..., 5] - 1.0).max())}

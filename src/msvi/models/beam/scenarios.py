@@ -23,7 +23,7 @@ import numpy as np
 from ...grid import Grid
 from ...lie import Cayley, Exponential, lie_space_stepping, lie_time_stepping, se3
 from ...solvers.solution import Solution
-from .density import Beam
+from .density import QUADRATURES, Beam
 from .section import CrossSection, Material
 from .seed import seed_end_motion
 from .shapes import advance, from_strain
@@ -131,13 +131,21 @@ def _side(name: str):
 
 
 def build(spec: dict) -> BeamScenario:
-    """The scenario of a specification (see ``docs/config.md`` for every key and unit)."""
+    """The scenario of a specification (see ``docs/config.md`` for every key and unit).
+
+    The optional top-level key ``"quadrature"`` selects the cells of the beam's density:
+    ``"triangle"`` (default, the paper's), ``"trapezoidal"`` or ``"midpoint"`` (rectangle
+    cells, :mod:`msvi.lie.rectangle`); both marches accept every choice."""
     spec = copy.deepcopy(spec)
     material = _material(spec["material"])
     section = _section(spec["section"], material.nu)
     retraction = RETRACTIONS[spec.get("retraction", "cayley")]
+    quadrature = spec.get("quadrature", "triangle")
+    if quadrature not in QUADRATURES:
+        raise ValueError(f"quadrature must be one of {', '.join(QUADRATURES)}, got "
+                         f"{quadrature!r}")
     beam = Beam(material, section, gravity=tuple(spec.get("gravity", (0.0, 0.0, 0.0))),
-                retraction=retraction)
+                retraction=retraction, quadrature=quadrature)
     grid = Grid(**spec["grid"])
     march = dict(spec.get("march", {}))
     direction = march.pop("direction", "time")

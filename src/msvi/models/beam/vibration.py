@@ -75,12 +75,14 @@ import numpy as np
 import scipy.linalg
 
 from ...grid import Grid
+from ...lie import se3
 from ...lie.equations import stationarity
 from ...lie.marching import _initial_state, _Plan, _step
 from .density import Beam
 from .shapes import straight
 
-__all__ = ["KINDS", "CantileverMatrices", "CantileverModes", "cantilever_matrices",
+__all__ = ["KINDS", "CantileverMatrices", "CantileverModes", "RectangleModes",
+           "cantilever_matrices", "rectangle_cantilever_modes",
            "cantilever_modes", "convergence_study", "default_time_step", "measured_order",
            "one_step_jacobian", "one_step_map"]
 
@@ -360,8 +362,137 @@ def _separate(kappa, Y, rtol=1e-8):
 _STUDY_MODES = (("bending_d1", 0), ("bending_d1", 1), ("torsion", 0))
 
 
-def _modes_containing(beam, L, A, dt, counts: dict) -> CantileverModes:
-    """:func:`cantilever_modes` with enough modes to hold ``counts[kind]`` modes of each kind."""
+@functools.partial(jax.jit, static_argnums=0)
+def _rectangle_cell_jacobian(lag, dt, ds):
+    """``∂T^{k}/∂ζ_l`` (``(4, 6, 4, 6)``) and ``T^k`` (``(4, 6)``) of one rectangle of the
+    straight beam at rest, in the charts ``g_pq = ḡ_pq τ(ζ_pq)``. Without gravity the density
+    is ``G``-invariant and every cell of the straight beam is the same up to a left translation,
+    so this one matrix gives the linearized rows of every level and grid."""
+    tau = lag.retraction
+    h = se3.from_rotation_translation(jnp.eye(3), jnp.array([0.0, 0.0, 1.0]) * ds)
+    base = jnp.stack([jnp.eye(4), jnp.eye(4), h, h])          # vertices 00, 10, 01, 11
+
+    def terms(z):
+        gs = tuple(base[k] @ tau.tau(z[k]) for k in range(4))
+        xis, etas = lag.rates(gs, dt, ds)
+        return lag.cell_terms(gs, xis, etas, dt, ds)[0]
+
+    zero = jnp.zeros((4, lag.dim))
+    return jax.jacfwd(terms)(zero), terms(zero)
+
+
+def _rectangle_recurrence(lag, grid: Grid):
+    """``(P_-, Q, P_+, R)``: the blocks ``∂R^1/∂ζ^0, ∂R^1/∂ζ^1, ∂R^1/∂ζ^2`` of the rows of
+    level 1, ``R_a^1 = T^{00}(□_a^1) + T^{10}(□_a^0) + T^{01}(□_{a-1}^1) + T^{11}(□_{a-1}^0)``,
+    on the nodes ``a = 1..A`` (clamp at ``a = 0``), dense ``(6A, 6A)``, and the rows at rest."""
+    jac, value = (np.asarray(x) for x in _rectangle_cell_jacobian(lag, grid.dt, grid.ds))
+    A, d = grid.A, lag.dim
+    offsets = ((0, 0), (1, 0), (0, 1), (1, 1))
+    mats = np.zeros((3, A + 1, d, A + 1, d))
+    rows = np.zeros((A + 1, d))
+    for strip in (0, 1):
+        for k, (dk, ak) in enumerate(offsets):
+            if strip + dk != 1:
+                continue
+            for c in range(A):
+                rows[c + ak] += value[k]
+                for m, (dm, am) in enumerate(offsets):
+                    mats[strip + dm, c + ak, :, c + am, :] += jac[k, :, m, :]
+    mats = mats[:, 1:, :, 1:, :].reshape(3, A * d, A * d)
+    return mats[0], mats[1], mats[2], rows[1:]
+
+
+@dataclasses.dataclass(frozen=True)
+class RectangleModes:
+    """The lowest modes of the linearized rectangle-cell cantilever, per mode type.
+
+    ``frequencies[kind]``: ascending ``ω`` [rad/s]; ``stability``: ``Δt √κ̃_max / 2`` of the
+    largest ``κ̃`` found with the ``n_modes`` requested (informative); ``asymmetry``: the largest
+    of ``|P_+ - P_-|``, ``|P - Pᵀ|``, ``|Q - Qᵀ|`` relative to ``|Q|``; ``coupling``: the largest
+    block between different mode types relative to ``|Q|`` (0: the types decouple)."""
+
+    grid: Grid
+    frequencies: dict
+    asymmetry: float
+    coupling: float
+    equilibrium: float
+    stability: float = 0.0
+
+    def of(self, kind: str) -> np.ndarray:
+        if kind not in KINDS:
+            raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+        return self.frequencies[kind]
+
+
+def rectangle_cantilever_modes(beam: Beam, L: float, A: int, dt: float | None = None,
+                               n_modes: int = 4) -> RectangleModes:
+    r"""The ``n_modes`` lowest modes of each type of the rectangle-cell cantilever.
+
+    Linearized about the straight beam at rest, the rows of level ``j`` of the rectangle
+    (:mod:`msvi.lie.rectangle`) are a symmetric three-level recurrence
+    ``P ζ^{j+1} + Q ζ^j + P ζ^{j-1} = 0`` on the nodes ``a = 1..A`` (the free end is a
+    coordinate with its own natural row). Writing ``P = -(M̃/Δt² + K̃/4)``,
+    ``Q = 2M̃/Δt² - K̃/2`` (an identity: ``M̃ = -Δt²(2P - Q)/4``, ``K̃ = -(2P + Q)``), a mode
+    ``ζ^j = e^{iθj} v`` has ``K̃ v = (4/Δt²) tan²(θ/2) M̃ v``, so
+
+        ω = (2/Δt) arctan(Δt √κ̃ / 2),   K̃ v = κ̃ M̃ v.
+
+    Trapezoidal: the kinetic energy is lumped at the nodes (half a cell at the free end) and
+    the strain is taken at the level itself, ``M̃ = M - Δt² K/4`` (Störmer-Verlet in time,
+    ``sin(θ/2) = Δt √κ/2`` with ``K v = κ M v``). Midpoint: ``M̃ = M`` is the mass of the averaged
+    velocities and ``K̃ = K``, the strain averaged over the two levels (the implicit midpoint
+    rule in time). The four mode types decouple exactly (checked); each is solved as a
+    dense symmetric-definite problem of size ``A`` or ``2A``."""
+    if beam.quadrature == "triangle":
+        raise ValueError("rectangle_cantilever_modes needs a beam with a rectangle quadrature")
+    grid = _grid(beam, L, A, dt)
+    lag, d, A = beam.lagrangian, 6, grid.A
+    Pm, Q, Pp, residual = _rectangle_recurrence(lag, grid)
+    scale = np.abs(Q).max()
+    asym = max(np.abs(Pp - Pm).max(), np.abs(Pp - Pp.T).max(), np.abs(Q - Q.T).max()) / scale
+    P = 0.5 * (Pp + Pm)
+    Mt = -grid.dt**2 * (2 * P - Q) / 4
+    Kt = -(2 * P + Q)
+    Mt, Kt = 0.5 * (Mt + Mt.T), 0.5 * (Kt + Kt.T)
+    comp = np.arange(A * d) % d
+    groups = {k: np.isin(comp, _GROUPS[k]) for k in KINDS}
+    coupling = 0.0
+    for k1 in KINDS:
+        for k2 in KINDS:
+            if k1 != k2:
+                coupling = max(coupling, np.abs(Q[np.ix_(groups[k1], groups[k2])]).max(),
+                               np.abs(P[np.ix_(groups[k1], groups[k2])]).max())
+    freqs, top = {}, 0.0
+    for kind in KINDS:
+        idx = groups[kind]
+        m, k = Mt[np.ix_(idx, idx)], Kt[np.ix_(idx, idx)]
+        try:
+            np.linalg.cholesky(m)
+        except np.linalg.LinAlgError:
+            raise ValueError(f"dt = {grid.dt:g} s is outside the stability range of the "
+                             f"{beam.quadrature} time stepping ({kind} modes)") from None
+        count, size = min(int(n_modes), int(idx.sum())), int(idx.sum())
+        # the lowest κ̃ as the largest 1/κ̃ of M̃ v = (1/κ̃) K̃ v: K̃ is well conditioned
+        # relative to its lowest modes, while the midpoint's M̃ is nearly singular (the
+        # velocity averaged over a cell does not see a checkerboard), which would cost the
+        # lowest κ̃ of K̃ v = κ̃ M̃ v up to ε κ̃_max / κ̃_min of their accuracy
+        try:
+            inv = scipy.linalg.eigh(m, k, eigvals_only=True,
+                                    subset_by_index=(size - count, size - 1))
+        except np.linalg.LinAlgError:
+            raise ValueError(f"K is not positive definite ({kind} modes)") from None
+        kappa = np.sort(1.0 / inv)
+        freqs[kind] = 2.0 / grid.dt * np.arctan(grid.dt * np.sqrt(kappa) / 2)
+        top = max(top, grid.dt * math.sqrt(kappa[-1]) / 2)
+    return RectangleModes(grid, freqs, float(asym), float(coupling / scale),
+                          float(np.abs(np.asarray(residual)).max()), float(top))
+
+
+def _modes_containing(beam, L, A, dt, counts: dict):
+    """:func:`cantilever_modes` with enough modes to hold ``counts[kind]`` modes of each kind
+    (:func:`rectangle_cantilever_modes` for the rectangle quadratures)."""
+    if beam.quadrature != "triangle":
+        return rectangle_cantilever_modes(beam, L, A, dt, max(counts.values()))
     n_modes = 24
     while True:
         modes = cantilever_modes(beam, L, A, dt, n_modes)

@@ -1,0 +1,334 @@
+r"""Time and space stepping of the rectangle cells on a Lie group: one level per step.
+
+At step ``j`` the level ``g^j`` is known, with the partials ``T^{10}, T^{11}`` of the cells of
+strip ``j-1`` (carried from the previous step, computed once at the velocities it solved for,
+so that the same values enter both rows they belong to and the momentum balance telescopes).
+The unknowns are the velocities of the whole next strip, ``ξ_a = ξ_a^j``, ``a = 0..A``, with
+
+    g_a^{j+1} = g_a^j τ(Δt ξ_a)      (rotation block returned to SO(3) by one Newton-Schulz
+                                      step R (3I - RᵀR)/2, as in the triangle march),
+
+and the equations are the rows of level ``j`` (:mod:`msvi.lie.rectangle`)
+
+    R_a^j = T^{00}(□_a^j) + T^{01}(□_{a-1}^j) + [T^{10}(□_a^{j-1}) + T^{11}(□_{a-1}^{j-1})] = 0,
+
+natural at ``a = 0`` (no ``□_{-1}``) and ``a = A`` (no ``□_A``): the zero-traction conditions of
+the rectangle, which involve the unknowns of the new level (unlike the triangle's (4.8), no
+correction of ``g^j`` is needed). On a prescribed side the row is replaced by
+``ξ_a = τ^{-1}((g_a^j)^{-1} b_a^{j+1})/Δt`` and ``g_a^{j+1} = b_a^{j+1}`` exactly. ``T^{00}(□_a^j)``
+depends on ``ξ_a, ξ_{a+1}`` (through ``ξ_0, ξ_1`` and the strain ``η_1`` of the new level), so
+``R_a^j`` involves ``ξ_{a-1}, ξ_a, ξ_{a+1}``: a block-tridiagonal nonlinear system (``dim x dim``
+blocks), solved by :func:`msvi.solvers.banded.newton_banded` (colored forward-mode Jacobian,
+block Thomas solve). The first guess is the previous strip's velocity.
+
+For the trapezoidal cells of a *split* density (``∂²l/∂ξ∂η = 0``, every model here) the system
+is block diagonal: ``T^{00}(□_a^j)`` contains ``ξ_a`` only through ``μ_0`` (the corners
+``(0,0), (1,0)`` of the edge ``ξ_0``), ``λ_0`` is that of the known level, and likewise for
+``T^{01}(□_{a-1}^j)``; the strain of the new level enters only the rows of level ``j+1``. The
+trapezoidal rule is then explicit in the stiffness (Störmer-Verlet in time, with the CFL
+condition of the triangle) and the level is solved node by node by
+:func:`msvi.solvers.newton.newton_blocks`, as the triangle march does. The midpoint rule averages
+the velocities of neighbouring nodes and the strains of the two levels: a genuinely banded,
+implicit step.
+
+Space stepping is the same march for the transposed density and field (``t <-> s``,
+``ξ <-> η``, :meth:`LieRectangleLagrangian.transposed`); its natural sides ``j = 0, N`` are
+the zero-momentum rows of the rectangle.
+
+A failed level solve raises :class:`~msvi.NewtonError` naming the node ``(j, a)`` of the row
+with the largest residual and keeping the levels (slices) computed before the failed step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import NewtonError, march_failure
+from ..grid import Grid
+from ..solvers.banded import newton_banded
+from ..solvers.boundary import Natural, as_condition
+from ..solvers.newton import newton_blocks
+from ..solvers.solution import Solution
+from .marching import _orthonormalize, _side_values, check_elements, check_retraction_domain
+from .rectangle import LieRectangleLagrangian
+
+__all__ = ["rectangle_time_stepping", "rectangle_space_stepping", "rectangle_time_evolution"]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Plan:
+    lagrangian: LieRectangleLagrangian
+    grid: Grid
+    left_natural: bool
+    right_natural: bool
+    rtol: float
+    max_iter: int
+
+    @property
+    def local(self) -> bool:
+        """Trapezoidal cells of a split density: every row of a level involves its own node's
+        velocity only, so the level is solved node by node (block-diagonal Newton)."""
+        return self.lagrangian.quadrature == "trapezoidal" and self.lagrangian.split
+
+
+class _State(NamedTuple):
+    g: jax.Array            # (A+1, n, n)  level j
+    xi_prev: jax.Array      # (A+1, dim)   ξ^{j-1}
+    known: jax.Array        # (A+1, dim)   T^{10}(□_a^{j-1}) + T^{11}(□_{a-1}^{j-1})
+    known_scale: jax.Array  # (A+1, dim)   the magnitudes of those terms
+
+
+def _strains(lag, g, ds):
+    group = lag.group
+    return lag.retraction.tau_inv(group.compose(group.inverse(g[:-1]), g[1:])) / ds
+
+
+def _place(left, right):
+    """``left`` at the rows ``a = 0..A-1`` plus ``right`` at ``a = 1..A``: ``(A+1, dim)``."""
+    pad = [(0, 1), (0, 0)]
+    return jnp.pad(left, pad) + jnp.pad(right, [(1, 0), (0, 0)])
+
+
+def _strip(plan: _Plan, low, high, xi, eta_low):
+    """The rows of the strip's cells on its lower and upper levels, with their scales."""
+    lag, grid = plan.lagrangian, plan.grid
+    eta_high = _strains(lag, high, grid.ds)
+
+    def one(g00, g10, g01, g11, x0, x1, e0, e1):
+        return lag.cell_terms((g00, g10, g01, g11), (x0, x1), (e0, e1), grid.dt, grid.ds)[:2]
+
+    T, S = jax.vmap(one)(low[:-1], high[:-1], low[1:], high[1:], xi[:-1], xi[1:], eta_low,
+                         eta_high)
+    return (_place(T[:, 0], T[:, 2]), _place(S[:, 0], S[:, 2]),
+            _place(T[:, 1], T[:, 3]), _place(S[:, 1], S[:, 3]))
+
+
+def _advance(lag, g, xi, dt):
+    return _orthonormalize(lag.group.compose(g, lag.retraction.tau(dt * xi)))
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _initial_state(plan: _Plan, g0, g1) -> _State:
+    lag, grid = plan.lagrangian, plan.grid
+    group = lag.group
+    xi = lag.retraction.tau_inv(group.compose(group.inverse(g0), g1)) / grid.dt
+    _, _, up, up_scale = _strip(plan, g0, g1, xi, _strains(lag, g0, grid.ds))
+    return _State(g1, xi, up, up_scale)
+
+
+def _local_equation(plan: _Plan, g, eta_low, state: _State, fixed, target_xi):
+    """The rows of level ``j`` of the trapezoidal cells of a split density, node by node.
+
+    Row ``a`` is ``known_a + Σ_{c ∈ {□_a, □_{a-1}}} [d(g_a, ξ_a, η_0(c)) - μ_c(ξ_a)/Δt]
+    - λ_0(□_a)/Δs + Ad*_{τ(Δs η_0)} λ_0(□_{a-1})/Δs`` with ``μ_c(ξ) = (dτ^{-1}_{Δtξ})^T
+    (Δt Δs/4)[D_ξ l(g_a, ξ, η_0(c)) + D_ξ l(g_a τ(Δtξ), ξ, η_0(c))]`` (the corners of the time
+    edge at ``s_a``; for a split ``l`` the strain argument of ``D_ξ l`` is immaterial) and
+    ``λ_0(c)``, of the known level, computed once: the same rows as the full cell assembly,
+    without evaluating the new level's strains inside the Newton iteration."""
+    lag, grid = plan.lagrangian, plan.grid
+    group, tau, l = lag.group, lag.retraction, lag.lagrangian
+    dt, ds, A, d = grid.dt, grid.ds, grid.A, lag.dim
+    w = 0.25 * dt * ds
+    n = g.shape[-1]
+    zero = jnp.zeros(d)
+
+    def lam0(g0, g1, e):
+        grad = jax.grad(lambda x: l(g0, zero, x) + l(g1, zero, x))(e)
+        return tau.dtau_inv(ds * e).T @ (w * grad)
+
+    lam = jax.vmap(lam0)(g[:-1], g[1:], eta_low)                  # λ_0 of each cell
+    alam = group.coAd(tau.tau(ds * eta_low), lam)
+    level = _place(-lam / ds, alam / ds)
+    level_scale = _place(jnp.abs(lam) / ds, jnp.abs(alam) / ds)
+    a = jnp.arange(A + 1)
+    e_right = jnp.concatenate([eta_low, eta_low[-1:]])
+    e_left = jnp.concatenate([eta_low[:1], eta_low])
+    w_right = (a < A).astype(jnp.float64)
+    w_left = (a > 0).astype(jnp.float64)
+
+    def node(gn, x, er, el, wr, wl):
+        g1 = group.compose(gn, tau.tau(dt * x))
+        dtinv = tau.dtau_inv(dt * x).T
+
+        def part(e):
+            grad = jax.grad(lambda y: l(gn, y, e) + l(g1, y, e))(x)
+            mu = dtinv @ (w * grad) / dt
+            if lag.invariant:
+                return -mu, jnp.abs(mu)
+            dg = jax.grad(lambda z: l(group.compose(gn, jnp.eye(n) + group.hat(z)), x, e))(zero)
+            return w * dg - mu, w * jnp.abs(dg) + jnp.abs(mu)
+
+        vr, sr = part(er)
+        vl, sl = part(el)
+        return wr * vr + wl * vl, wr * sr + wl * sl
+
+    cells = jax.vmap(node)
+    fixed_col = fixed[:, None]
+
+    def equation(z):
+        x = jnp.where(fixed_col, target_xi, z)
+        value, size = cells(g, x, e_right, e_left, w_right, w_left)
+        rows = jnp.where(fixed_col, z - target_xi, value + level + state.known)
+        scale = jnp.where(fixed, 0.0, jnp.max(size + level_scale + state.known_scale, axis=1))
+        return rows, scale
+
+    return equation
+
+
+def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
+    lag, grid = plan.lagrangian, plan.grid
+    group, tau = lag.group, lag.retraction
+    dt, A = grid.dt, grid.A
+    g = state.g
+    eta_low = _strains(lag, g, grid.ds)
+    fixed = jnp.array([not plan.left_natural] + [False] * (A - 1) + [not plan.right_natural])
+    target_g = g.at[0].set(left_vals[j + 1]).at[A].set(right_vals[j + 1])
+    target_xi = tau.tau_inv(group.compose(group.inverse(g), target_g)) / dt
+    fixed_col, fixed_mat = fixed[:, None], fixed[:, None, None]
+
+    def level(xi):
+        xi = jnp.where(fixed_col, target_xi, xi)
+        return xi, jnp.where(fixed_mat, target_g, _advance(lag, g, xi, dt))
+
+    def equation(z):
+        xi, high = level(z)
+        rows, scale, _, _ = _strip(plan, g, high, xi, eta_low)
+        rows = jnp.where(fixed_col, z - target_xi, rows + state.known)
+        scale = jnp.where(fixed, 0.0, jnp.max(scale + state.known_scale, axis=1))
+        return rows, scale
+
+    guess = jnp.where(fixed_col, target_xi, state.xi_prev)
+    if plan.local:
+        local = _local_equation(plan, g, eta_low, state, fixed, target_xi)
+        res = newton_blocks(local, guess, plan.rtol, plan.max_iter)
+    else:
+        res = newton_banded(equation, guess, plan.rtol, plan.max_iter)
+    xi, high = level(res.z)
+    _, _, up, up_scale = _strip(plan, g, high, xi, eta_low)
+    ok = res.converged | fixed
+    rel = jnp.where(fixed, 0.0, res.residual)
+    return _State(high, xi, up, up_scale), ok, rel, res.iterations
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
+    def body(state, j):
+        new, ok, rel, its = _step(plan, state, j, left_vals, right_vals)
+        return new, (new.g, new.xi_prev, jnp.all(ok), rel, its)
+
+    return jax.lax.scan(body, state, js)
+
+
+def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
+           node_of, level_name, on_chunk=None):
+    n = lag.matrix_size
+    for name, x in (("g0", g0), ("g1", g1)):
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (grid.A + 1, n, n):
+            raise ValueError(f"{name} must have shape {(grid.A + 1, n, n)}, got {x.shape}")
+        check_elements(lag, x, name)
+    g0, g1 = np.asarray(g0, dtype=np.float64), np.asarray(g1, dtype=np.float64)
+    check_retraction_domain(lag, g0, g1, f"g0 -> g1 ({level_name} step)")
+    check_retraction_domain(lag, g0[:-1], g0[1:], "g0 (neighbouring nodes)")
+    plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
+                 int(max_iter))
+    lv = jnp.asarray(_side_values(lag, grid, left, "first"))
+    rv = jnp.asarray(_side_values(lag, grid, right, "last"))
+    N = grid.N
+    g = np.empty((N + 1, grid.A + 1, n, n))
+    g[0], g[1] = g0, g1
+    rates = np.empty((N, grid.A + 1, lag.dim))
+    residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
+    state = _initial_state(plan, jnp.asarray(g0), jnp.asarray(g1))
+    rates[0] = np.asarray(state.xi_prev)
+    chunk = max(1, min(int(chunk), N - 1))
+    for start in range(1, N, chunk):
+        state, out = _run_chunk(plan, state, jnp.arange(start, start + chunk), lv, rv)
+        count = min(chunk, N - start)
+        nxt, xi, ok, rel, its = (np.asarray(x[:count]) for x in out)
+        failed = np.flatnonzero(~ok)
+        good = count if failed.size == 0 else int(failed[0])
+        g[start + 1 : start + 1 + good] = nxt[:good]
+        rates[start : start + good] = xi[:good]
+        residual[start - 1 : start - 1 + good] = rel[:good].max(axis=1)
+        iterations[start - 1 : start - 1 + good] = its[:good]
+        if failed.size:
+            j = start + good
+            bad = rel[good]
+            a = int(np.argmax(np.where(np.isfinite(bad), bad, np.inf)))
+            raise march_failure(node_of(j, a), float(bad[a]), int(its[good]), rtol, level_name,
+                                g[: j + 1].copy())
+        if on_chunk is not None:
+            level = start + count
+            on_chunk({"level": level, "g": g[: level + 1], "xi": rates[:level]})
+        if count < chunk:
+            break
+    return g, residual, iterations, rates
+
+
+def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,
+                            left="natural", right="natural", rtol: float = 1e-12,
+                            max_iter: int = 25, chunk: int = 256, on_chunk=None) -> Solution:
+    """March the rectangle DCEL in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
+
+    ``left``, ``right``: ``"natural"`` (zero traction of the rectangle) or prescribed group
+    elements (constant, ``(N+1, n, n)``, or a function of ``t``). ``info["xi"]``: the
+    velocities ``(N, A+1, dim)`` on every time edge, exactly those of
+    ``g^{j+1} = g^j τ(Δt ξ^j)`` (pass them to the diagnostics). ``on_chunk(progress)`` is
+    called after every ``chunk`` steps with ``{"level", "g", "xi"}``."""
+    g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
+                             as_condition(right, "a=A"), rtol, max_iter, chunk,
+                             node_of=lambda j, a: (j, a), level_name="level", on_chunk=on_chunk)
+    return Solution(g, grid, f"lie time stepping ({lagrangian.quadrature} rectangles)", res, its,
+                    info={"xi": xi})
+
+
+def rectangle_space_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,
+                             initial="natural", final="natural", rtol: float = 1e-12,
+                             max_iter: int = 25, chunk: int = 256, on_chunk=None) -> Solution:
+    """March the rectangle DCEL in space from the slices ``g[:, 0], g[:, 1]`` (each
+    ``(N+1, n, n)``); ``initial``, ``final``: ``"natural"`` (zero momentum at ``j = 0, N``) or
+    prescribed elements over ``a``. ``info["eta"]``: the strains ``(N+1, A, dim)`` on every
+    space edge."""
+    try:
+        g, res, its, eta = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
+                                  as_condition(initial, "j=0"), as_condition(final, "j=N"),
+                                  rtol, max_iter, chunk, node_of=lambda a, j: (j, a),
+                                  level_name="slice", on_chunk=on_chunk)
+    except NewtonError as err:
+        raise NewtonError(str(err), node=err.node, residual=err.residual,
+                          iterations=err.iterations, phi=np.swapaxes(err.phi, 0, 1)) from None
+    return Solution(np.swapaxes(g, 0, 1), grid,
+                    f"lie space stepping ({lagrangian.quadrature} rectangles)", res, its,
+                    info={"eta": np.swapaxes(eta, 0, 1)})
+
+
+def rectangle_time_evolution(lagrangian: LieRectangleLagrangian, grid: Grid, *, left="natural",
+                             right="natural", rtol: float = 1e-13, max_iter: int = 25):
+    """The time march as one JAX function ``(g0, g1) -> (g, xi, ok)`` (no validation, no
+    chunks), for first variations by ``jax.jvp``: Newton's correction is applied at the
+    converged iterate, so forward mode gives the derivative of the implicit solution."""
+    left, right = as_condition(left, "a=0"), as_condition(right, "a=A")
+    plan = _Plan(lagrangian, grid, isinstance(left, Natural), isinstance(right, Natural),
+                 float(rtol), int(max_iter))
+    lv = jnp.asarray(_side_values(lagrangian, grid, left, "first"))
+    rv = jnp.asarray(_side_values(lagrangian, grid, right, "last"))
+
+    def body(state, j):
+        new, ok, _, _ = _step(plan, state, j, lv, rv)
+        return new, (new.g, new.xi_prev, jnp.all(ok))
+
+    def evolve(g0, g1):
+        state = _initial_state(plan, g0, g1)
+        _, (gs, xis, ok) = jax.lax.scan(body, state, jnp.arange(1, grid.N))
+        g = jnp.concatenate([g0[None], g1[None], gs])
+        xi = jnp.concatenate([state.xi_prev[None], xis])
+        return g, xi, jnp.all(ok)
+
+    return evolve
