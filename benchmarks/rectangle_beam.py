@@ -1,0 +1,129 @@
+"""Beam time step on triangle and rectangle cells, and cost per unit of accuracy.
+
+    python benchmarks/rectangle_beam.py [--steps 200] [--repeat 3] [--out docs/figures]
+
+1. The free rubber beam (the ``free-beam`` scenario, 0.8 m, 1 cm square) at 160 elements,
+   curvature 0.3/m, ``Δt = min(1e-4, Δs/(2c))``: the wall time of a time step after compilation for the
+   triangle, trapezoidal and midpoint cells, and the ratio to the triangle.
+2. The steel cantilever of ``docs/beam_vibration.md``: for ``A = 20..160`` the error of the
+   first bending frequency against Timoshenko (from the linearized scheme) and the measured
+   wall time of one time step of the cantilever march (clamped at ``s = 0``, natural at
+   ``s = L``, ``Δt`` from ``default_time_step``), from which the wall time to march one
+   period of that mode, ``(2π/ω_1)/Δt`` steps, is extrapolated. Printed: error, seconds per
+   period, and error x seconds (lower is better); figure ``rectangle_benchmark.png`` (error
+   against wall time per period).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from msvi import Grid
+from msvi.lie import lie_time_stepping
+from msvi.models.beam import Beam, CrossSection, Material, advance, straight
+from msvi.models.beam.scenarios import SPECS, build
+from msvi.models.beam.vibration import convergence_study, default_time_step
+
+CELLS = ("triangle", "trapezoidal", "midpoint")
+#: the midpoint level's residual stagnates near 1.5e-12 at 160 elements (the conditioning of
+#: its checkerboard mode, docs/rectangle_lie.md), so it is timed at rtol = 1e-11
+RTOL = {"triangle": 1e-12, "trapezoidal": 1e-12, "midpoint": 1e-11}
+
+
+def per_step(run, steps, repeat):
+    run()  # compile
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        run()
+        best = min(best, time.perf_counter() - start)
+    return best / steps
+
+
+def free_beam(steps, repeat, A=160):
+    out = {}
+    for cell in CELLS:
+        spec = copy.deepcopy(SPECS["free-beam"])
+        spec["quadrature"] = cell
+        spec["initial"]["strain"] = [0.3, 0.0, 0.1, 0.0, 0.0, 1.0]
+        scenario = build(spec)
+        ds = 0.8 / A
+        dt = min(1e-4, 0.5 * ds / scenario.beam.wave_speeds["axial"])
+        case = dataclasses.replace(scenario, grid=Grid(N=steps, A=A, dt=dt, ds=ds))
+        out[cell] = per_step(lambda: case.run(rtol=RTOL[cell]), steps, repeat)
+    return out
+
+
+def cantilever(steps, repeat, As=(20, 40, 80)):
+    steel = Material.steel()
+    rows = {}
+    for cell in CELLS:
+        beam = Beam(steel, CrossSection.square(0.01, nu=steel.nu), quadrature=cell)
+        st = convergence_study(beam, 0.8, As=As)
+        for i, A in enumerate(As):
+            ds = 0.8 / A
+            dt = default_time_step(beam, ds)
+            grid = Grid(N=steps, A=A, dt=dt, ds=ds)
+            g0 = straight(grid)
+            g1 = advance(g0, np.array([1e-3, 0, 0, 0, 1e-3, 0]) * np.linspace(0, 1, A + 1)[:, None],
+                         dt)
+            g1[0] = g0[0]
+
+            def run():
+                lie_time_stepping(beam.lagrangian, grid, g0, g1, left=g0[0], rtol=RTOL[cell])
+
+            step = per_step(run, steps, repeat)
+            period = 2 * np.pi / st["omega"][i, 0]
+            rows[cell, A] = (abs(st["error"][i, 0]), step, step * period / dt)
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--out", type=Path, default=Path("docs/figures"))
+    args = parser.parse_args()
+
+    times = free_beam(args.steps, args.repeat)
+    print("free rubber beam, 160 elements, time per step after compilation:")
+    for cell in CELLS:
+        print(f"  {cell:11s} (rtol {RTOL[cell]:g}) {1e6 * times[cell]:9.0f} µs   ratio to triangle "
+              f"{times[cell] / times['triangle']:.2f}")
+
+    rows = cantilever(args.steps, args.repeat)
+    print("steel cantilever, bending 1: error, µs/step, s per period, error x s")
+    for (cell, A), (err, step, period) in rows.items():
+        print(f"  {cell:11s} A = {A:3d}: {err:.3e}  {1e6 * step:8.0f}  {period:9.2f}  "
+              f"{err * period:.3e}")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
+    for cell, marker in zip(CELLS, "os^", strict=True):
+        pts = sorted((v[2], v[0], A) for (c, A), v in rows.items() if c == cell)
+        ax.loglog([p[0] for p in pts], [p[1] for p in pts], marker=marker, label=cell)
+        for x, y, A in pts:
+            ax.annotate(f"A={A}", (x, y), fontsize=7, textcoords="offset points",
+                        xytext=(4, 4))
+    ax.set_xlabel("wall time to march one period of bending 1 [s] (extrapolated)")
+    ax.set_ylabel("|ω_1/ω_Timoshenko - 1|")
+    ax.set_title("Cantilever: accuracy against cost")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    args.out.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out / "rectangle_benchmark.png", dpi=110)
+    print(f"figure: {args.out / 'rectangle_benchmark.png'}")
+
+
+if __name__ == "__main__":
+    main()
