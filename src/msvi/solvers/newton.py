@@ -21,6 +21,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from .small_solve import solve_small
+
 __all__ = ["BlockResult", "LocalResult", "newton", "newton_blocks"]
 
 _EPS = float(jnp.finfo(jnp.float64).eps)
@@ -65,10 +67,7 @@ def newton(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax
         done = err <= rtol * s + floor
         denom = s + floor / rtol
         rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
-        if n == 1:
-            step = e / jac[:, 0]
-        else:
-            step = jnp.linalg.solve(jac, e)
+        step = solve_small(jac, e)
         z_next = jnp.where(done & ~jnp.all(jnp.isfinite(step)), z, z - step)
         return z_next, it + 1, done, rel
 
@@ -121,10 +120,7 @@ def newton_blocks(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], 
         done = err <= rtol * s + floor
         denom = s + floor / rtol
         rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
-        if m == 1:
-            step = e / jac[:, :, 0]
-        else:
-            step = jnp.linalg.solve(jac, e[..., None])[..., 0]
+        step = solve_small(jac, e)
         keep = done & ~jnp.all(jnp.isfinite(step), axis=1)
         return jnp.where(keep[:, None], z, z - step), it + 1, done, rel
 
