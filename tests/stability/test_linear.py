@@ -30,18 +30,18 @@ def _library_jacobian(evolve, step, n, direction):
     return np.asarray(jax.jacfwd(f)(jnp.zeros(2 * len(free))))
 
 
-@pytest.mark.parametrize("sides", [("prescribed", "natural"), ("natural", "prescribed")])
-def test_one_step_matrix_is_the_jacobian_of_the_library_march(sides):
+def test_one_step_matrix_is_the_jacobian_of_the_library_march():
     """M (with its boundary rows) equals the forward-mode Jacobian of one step of
-    time_evolution / space_evolution, to round-off."""
+    time_evolution / space_evolution, to round-off: time stepping with a prescribed first and
+    a natural last side, space stepping with a natural first and a prescribed last side (the
+    four kinds of boundary rows)."""
     lag, dt, ds, n = klein_gordon(c=1.3, mass=0.7), 0.04, 0.05, 7
-    cond = ["natural" if s == "natural" else 0.0 for s in sides]
     st = scalar_stencil(lag, dt, ds)
-    step = one_step_matrix(st, n, *sides)
-    ev = time_evolution(lag, Grid(N=2, A=n, dt=dt, ds=ds), left=cond[0], right=cond[1])
+    step = one_step_matrix(st, n, "prescribed", "natural")
+    ev = time_evolution(lag, Grid(N=2, A=n, dt=dt, ds=ds), left=0.0, right="natural")
     assert np.max(np.abs(_library_jacobian(ev, step, n, "time") - step.M)) < 1e-14
-    step = one_step_matrix(st.transposed(), n, *sides)
-    ev = space_evolution(lag, Grid(N=n, A=2, dt=dt, ds=ds), initial=cond[0], final=cond[1])
+    step = one_step_matrix(st.transposed(), n, "natural", "prescribed")
+    ev = space_evolution(lag, Grid(N=n, A=2, dt=dt, ds=ds), initial="natural", final=0.0)
     assert np.max(np.abs(_library_jacobian(ev, step, n, "space") - step.M)) < 1e-14
 
 

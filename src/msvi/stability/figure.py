@@ -31,11 +31,11 @@ def map_figure(dataset, path) -> Path:
     logK = np.log10(K)
     for ax, p in zip(axes[0], range(len(values))):
         g = np.asarray(dataset["predicted_log10_amplification"][p]).T   # (ds, dt)
-        shown = np.clip(np.where(np.isfinite(g), g, 99.0), 0.0, 3 * logK)
+        shown = np.clip(np.where(np.isinf(g), 99.0, g), 0.0, 3 * logK)   # NaN: not computed
         mesh = ax.pcolormesh(dts, dss, shown, shading="nearest", cmap="viridis",
                              vmin=0.0, vmax=3 * logK)
-        if (min(g.shape) >= 2
-                and np.nanmin(g) < logK < np.nanmax(np.where(np.isfinite(g), g, 1e300))):
+        if (min(g.shape) >= 2 and not np.any(np.isnan(g))
+                and np.min(g) < logK < np.max(g)):
             ax.contour(dts, dss, shown, levels=[logK], colors="k", linewidths=1.5)
         pu = np.asarray(dataset["predicted_unstable"][p])
         ou = np.asarray(dataset["observed_unstable"][p])

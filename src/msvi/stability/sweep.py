@@ -108,8 +108,20 @@ class MapSpec:
         return cls(**data)
 
 
+_CELLS_RUN = [0]
+#: every this many cells a process clears JAX's compilation caches: each cell compiles its own
+#: marches (the steps are static in them), and hundreds of kept executables exhaust the memory
+#: of a long-lived worker ("LLVM compilation error: Cannot allocate memory")
+CLEAR_CACHES_EVERY = 16
+
+
 def run_cell(spec: dict | MapSpec, cell) -> dict:
     """Predict and observe one cell; a JSON-ready dict (no timings: results are reproducible)."""
+    import jax
+
+    _CELLS_RUN[0] += 1
+    if _CELLS_RUN[0] % CLEAR_CACHES_EVERY == 0:
+        jax.clear_caches()
     spec = spec if isinstance(spec, MapSpec) else MapSpec.from_dict(spec)
     cell = tuple(int(c) for c in cell)
     problem = spec.problem(cell)
@@ -227,6 +239,9 @@ def _dask_cells(payload, todo, folder, scheduler, n_workers, computed, bar) -> N
             _write_cell(folder, result)
             computed.append(tuple(result["cell"]))
             bar.update()
+            # drop the result from the cluster: a finished cell held by a worker that dies
+            # would otherwise be recomputed
+            future.release()
     finally:
         for f in futures:
             if not f.done():
