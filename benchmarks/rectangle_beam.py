@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from msvi import Grid
+from msvi import Grid, NewtonError
 from msvi.lie import lie_time_stepping
 from msvi.models.beam import Beam, CrossSection, Material, advance, straight
 from msvi.models.beam.scenarios import SPECS, build
@@ -71,14 +71,18 @@ def cantilever(steps, repeat, As=(20, 40, 80)):
             dt = default_time_step(beam, ds)
             grid = Grid(N=steps, A=A, dt=dt, ds=ds)
             g0 = straight(grid)
-            g1 = advance(g0, np.array([1e-3, 0, 0, 0, 1e-3, 0]) * np.linspace(0, 1, A + 1)[:, None],
-                         dt)
+            shape = np.linspace(0, 1, A + 1)[:, None]
+            g1 = np.array(advance(g0, np.array([1e-3, 0, 0, 0, 1e-3, 0]) * shape, dt))
             g1[0] = g0[0]
 
             def run():
                 lie_time_stepping(beam.lagrangian, grid, g0, g1, left=g0[0], rtol=RTOL[cell])
 
-            step = per_step(run, steps, repeat)
+            try:
+                step = per_step(run, steps, repeat)
+            except NewtonError as err:
+                print(f"  {cell} A = {A}: the march fails: {err}")
+                break
             period = 2 * np.pi / st["omega"][i, 0]
             rows[cell, A] = (abs(st["error"][i, 0]), step, step * period / dt)
     return rows
@@ -89,13 +93,17 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path("docs/figures"))
+    parser.add_argument("--parts", nargs="+", default=["step", "accuracy"])
     args = parser.parse_args()
 
-    times = free_beam(args.steps, args.repeat)
-    print("free rubber beam, 160 elements, time per step after compilation:")
-    for cell in CELLS:
-        print(f"  {cell:11s} (rtol {RTOL[cell]:g}) {1e6 * times[cell]:9.0f} µs   ratio to triangle "
-              f"{times[cell] / times['triangle']:.2f}")
+    if "step" in args.parts:
+        times = free_beam(args.steps, args.repeat)
+        print("free rubber beam, 160 elements, time per step after compilation:")
+        for cell in CELLS:
+            print(f"  {cell:11s} (rtol {RTOL[cell]:g}) {1e6 * times[cell]:9.0f} µs   ratio to "
+                  f"triangle {times[cell] / times['triangle']:.2f}")
+    if "accuracy" not in args.parts:
+        return
 
     rows = cantilever(args.steps, args.repeat)
     print("steel cantilever, bending 1: error, µs/step, s per period, error x s")
@@ -111,6 +119,8 @@ def main() -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
     for cell, marker in zip(CELLS, "os^", strict=True):
         pts = sorted((v[2], v[0], A) for (c, A), v in rows.items() if c == cell)
+        if not pts:
+            continue
         ax.loglog([p[0] for p in pts], [p[1] for p in pts], marker=marker, label=cell)
         for x, y, A in pts:
             ax.annotate(f"A={A}", (x, y), fontsize=7, textcoords="offset points",
