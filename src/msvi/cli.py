@@ -229,10 +229,46 @@ def plot(folder: Path) -> None:
         click.echo(str(figure))
 
 
-def _register_stability() -> None:
-    from .stability.cli import stability
+def _stability_problem(path: str):
+    """A TOML configuration as the plain problem of the stability analysis."""
+    from .config import BeamConfig, ConfigError, load_config
+    from .stability.problems import MATERIALS, Problem
 
-    main.add_command(stability)
+    try:
+        config = load_config(path)
+    except ConfigError as exc:
+        raise click.UsageError(str(exc)) from None
+    g, march = config.grid, config.march
+    common = {"direction": march.direction, "dt": g.dt, "ds": g.ds, "N": g.N, "A": g.A,
+              "name": config.name}
+    if isinstance(config, BeamConfig):
+        preset, section = config.material.preset, config.section
+        overridden = [k for k in ("E", "rho", "nu", "G") if getattr(config.material, k) is not None]
+        if preset not in MATERIALS or overridden or section.shape != "square":
+            raise click.UsageError(f"{path}: the stability analysis of the beam takes a material "
+                                   f"preset ({', '.join(MATERIALS)}) without overrides and a "
+                                   f"square section")
+        sides = ("natural", "natural")
+        if march.direction == "time":
+            sides = tuple("prescribed" if s == "clamped" else "natural"
+                          for s in (config.sides.left, config.sides.right))
+        extra = {}
+        if config.initial.kind == "shape":
+            extra = {"strain": tuple(config.initial.strain),
+                     "velocity": tuple(config.initial.velocity)}
+        return Problem(model="beam", material=preset, section=section.side, sides=sides,
+                       **extra, **common)
+    keys = ("left", "right") if march.direction == "time" else ("initial", "final")
+    sides = tuple("natural" if getattr(config.sides, k) == "natural" else "prescribed"
+                  for k in keys)
+    return Problem(model=config.model, c=config.field.c, sides=sides, **common)
+
+
+def _register_stability() -> None:
+    from .stability import cli as stability_cli
+
+    stability_cli.CONFIG_LOADER = _stability_problem
+    main.add_command(stability_cli.stability)
 
 
 _register_stability()

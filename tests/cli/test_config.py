@@ -172,3 +172,32 @@ def test_quadrature_selects_the_cell_of_a_scalar_run():
     data["quadrature"] = "simpson"
     with pytest.raises(ConfigError, match="quadrature: Input should be 'triangle'"):
         parse_config(data)
+
+
+def test_stability_predict_reads_a_config(runner, tmp_path):
+    """`msvi stability predict CONFIG.toml`: the wave scenario at c dt = ds sits on the Courant
+    boundary of both marches: time stepping is stable for c dt <= ds, space stepping for
+    c dt >= ds (1% either side)."""
+    shown = runner.invoke(main, ["scenario", "show", "wave"]).output
+    verdicts = {}
+    for direction in ("time", "space"):
+        for dt in ("0.0099", "0.01", "0.0101"):
+            path = tmp_path / f"{direction}-{dt}.toml"
+            path.write_text(shown.replace("N = 400", "N = 40").replace("A = 200", "A = 40")
+                            .replace("dt = 0.01", f"dt = {dt}")
+                            .replace('direction = "time"', f'direction = "{direction}"')
+                            .replace('left = "exact"\nright = "exact"',
+                                     'initial = "exact"\nfinal = "exact"'
+                                     if direction == "space" else 'left = "exact"\nright = "exact"'))
+            result = runner.invoke(main, ["stability", "predict", str(path), "--json"])
+            assert result.exit_code == 0, result.output
+            report = json.loads(result.output)
+            assert report["problem"]["dt"] == float(dt)
+            verdicts[direction, dt] = report["per_step_stable"]
+    assert verdicts == {("time", "0.0099"): True, ("time", "0.01"): True,
+                        ("time", "0.0101"): False, ("space", "0.0099"): False,
+                        ("space", "0.01"): True, ("space", "0.0101"): True}
+    bad = tmp_path / "bad.toml"
+    bad.write_text(shown.replace("N = 400", "N = -4"))
+    refused = runner.invoke(main, ["stability", "predict", str(bad)])
+    assert refused.exit_code == 2 and "grid.N" in refused.output
