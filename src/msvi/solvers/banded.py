@@ -31,7 +31,14 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-__all__ = ["BandedResult", "block_tridiagonal_solve", "banded_jacobian", "newton_banded"]
+__all__ = [
+    "BandedResult",
+    "banded_jacobian",
+    "block_row_sums",
+    "block_tridiagonal_solve",
+    "newton_banded",
+    "row_test",
+]
 
 _EPS = float(jnp.finfo(jnp.float64).eps)
 
@@ -51,7 +58,7 @@ def block_tridiagonal_solve(lower: jax.Array, diag: jax.Array, upper: jax.Array,
         then ``x_a = y_a - C_a x_{a+1}``); stable for the block diagonally dominant matrices
         of the marches (the inertia term dominates). Differentiable and jit-able.
     """
-    n, d = rhs.shape
+    _n, d = rhs.shape
     if d == 1:
         dl = lower[:, 0, 0].at[0].set(0.0)
         du = upper[:, 0, 0].at[-1].set(0.0)
@@ -123,16 +130,7 @@ def newton_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], 
             lower, diag, upper = banded_jacobian(linear, n, d)
         else:
             e, s, lower, diag, upper = jacobian(z)
-        err = jnp.max(jnp.abs(e), axis=1)
-        rows = jnp.sum(jnp.abs(diag), axis=2) + jnp.sum(jnp.abs(lower.at[0].set(0.0)), axis=2) \
-            + jnp.sum(jnp.abs(upper.at[-1].set(0.0)), axis=2)
-        size = jnp.max(jnp.abs(z), axis=1)
-        near = jnp.maximum(size, jnp.maximum(jnp.roll(size, 1).at[0].set(0.0),
-                                             jnp.roll(size, -1).at[-1].set(0.0)))
-        floor = 4.0 * _EPS * jnp.max(rows, axis=1) * near
-        done = err <= rtol * s + floor
-        denom = s + floor / rtol
-        rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
+        done, rel = row_test(e, s, block_row_sums(lower, diag, upper), z, rtol)
         step = block_tridiagonal_solve(lower, diag, upper, e)
         # a non-finite correction (a singular Jacobian, an overflow) ends the iteration at
         # the last finite iterate, whose residuals then name the rows that failed
@@ -147,6 +145,31 @@ def newton_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], 
             jnp.asarray(False))
     z, it, done, rel, _ = jax.lax.while_loop(cond, body, init)
     return BandedResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it)
+
+
+def block_row_sums(lower: jax.Array, diag: jax.Array, upper: jax.Array) -> jax.Array:
+    """``|J_a|``, ``(n,)``: the largest absolute row sum of the blocks of row ``a``
+    (``lower[0]`` and ``upper[n-1]`` ignored)."""
+    rows = jnp.sum(jnp.abs(diag), axis=2) + jnp.sum(jnp.abs(lower.at[0].set(0.0)), axis=2) \
+        + jnp.sum(jnp.abs(upper.at[-1].set(0.0)), axis=2)
+    return jnp.max(rows, axis=1)
+
+
+def row_test(e: jax.Array, s: jax.Array, row_sums: jax.Array, z: jax.Array, rtol: float):
+    """The project's convergence test, row by row: ``(done, rel)``, each ``(n,)``.
+
+    Row ``a`` has converged when ``|E_a| <= rtol S_a + 4 ε |J_a| |z|_a``, with ``|J_a|`` from
+    :func:`block_row_sums` and ``|z|_a`` the largest value of ``z_{a-1}, z_a, z_{a+1}``;
+    ``rel = |E_a| / (S_a + 4 ε |J_a| |z|_a / rtol)`` is its relative residual."""
+    err = jnp.max(jnp.abs(e), axis=1)
+    size = jnp.max(jnp.abs(z), axis=1)
+    near = jnp.maximum(size, jnp.maximum(jnp.roll(size, 1).at[0].set(0.0),
+                                         jnp.roll(size, -1).at[-1].set(0.0)))
+    floor = 4.0 * _EPS * row_sums * near
+    done = err <= rtol * s + floor
+    denom = s + floor / rtol
+    rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
+    return done, rel
 
 
 def _linearize(equation, z):

@@ -23,16 +23,52 @@ natural side needs no correction of level ``j``.
 The rows are assembled from the cell partials by the cell's offsets (vertices with
 ``dj = 0`` of the cells of strip ``j``, vertices with ``dj = 1`` of strip ``j-1``), so this
 step serves any cell whose vertices cover the four corners of the unit square.
+
+**The iteration.** Each evaluation gives the rows, their scales and the blocks
+``∂R_a/∂u_{a'}`` from the cells (per cell, the partials of its level-``j`` vertices and their
+forward-mode derivatives with respect to its level-``j+1`` vertices, once per cell, scattered
+to the rows ``a + da_k``). A Newton correction is followed by an evaluation and the project's
+test ``|E_a| <= rtol S_a + 4 ε |J_a| |u|_a`` at the corrected level, until every row passes:
+the level returned is the last one tested. What the plan knows about the cell decides how much
+is computed (:func:`_structure`, by a data-flow analysis of the traced blocks, exact for every
+value, :mod:`msvi.solvers.dependence`):
+
+* **affine rows** (the blocks read no value of level ``j+1``: the trapezoidal rule of a split
+  ``L`` with a quadratic kinetic part, the midpoint rule of a quadratic ``L``): the blocks of
+  the first evaluation are the blocks everywhere, so the later evaluations compute the rows
+  only; one correction solves the rows and the second evaluation confirms it. Forward-mode
+  derivatives through the correction are the tangents of the implicit function (for affine
+  rows one Newton step from any start gives them).
+* **constant blocks** (they read no value and no step index as well: every model of the
+  scalar field except for a nonlinear potential under the midpoint rule): the blocks are
+  computed once, at the plan; the correction is a division when they are (block) diagonal,
+  the product with the precomputed dense inverse for up to 256 unknowns, else the block
+  tridiagonal solve.
+* **nonlinear rows**: every evaluation computes the blocks. The first two corrections are made
+  unconditionally (straight-line code, which the compiler fuses further than a loop), then
+  the iteration stops at the first level that passes, without the further correction of
+  :func:`~msvi.solvers.banded.newton_banded`; forward-mode derivatives of the solve are given
+  by the implicit function theorem (``δu = -J^{-1} ∂R/∂p δp`` at the solution, a
+  ``custom_jvp``), so they stay exact.
 """
 
 from __future__ import annotations
 
+import functools
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-from .banded import newton_banded
+from .banded import block_row_sums, block_tridiagonal_solve, row_test
+from .dependence import dependencies
 
-__all__ = ["level_step", "covers_both_levels"]
+__all__ = ["covers_both_levels", "level_step"]
+
+DENSE_LIMIT = 256
+"""Most unknowns ``(A+1) m`` for which a constant Jacobian is inverted once, at the plan: the
+product with a dense inverse is then cheaper than a tridiagonal solve."""
 
 
 def covers_both_levels(cell) -> bool:
@@ -41,129 +77,348 @@ def covers_both_levels(cell) -> bool:
     return sorted(cell.offsets) == [(0, 0), (0, 1), (1, 0), (1, 1)]
 
 
-def _upper_partials(plan):
-    """``(low, high, j) -> (rows, scale)``: the partials ``D_k L_a^j`` of the vertices on the
-    upper level (``dj_k = 1``) of the cells of the strip between ``low = φ^j`` and
-    ``high = φ^{j+1}``, placed at their rows ``a + da_k`` of level ``j+1``."""
+class _Cells(NamedTuple):
+    """The cell functions of a plan, each vectorized over the ``A`` cells of a strip:
+    ``f(*vertex_values, j, a_idx)`` with each vertex value ``(A, m)``."""
+
+    low: tuple[int, ...]     # the vertices on the lower level (dj = 0), in cell order
+    high: tuple[int, ...]    # the vertices on the upper level (dj = 1)
+    upper_partials: object   # -> the partials of the high vertices, one (A, m) each
+    lower_partials: object   # -> the partials of the low vertices
+    lower_and_blocks: object  # -> (partials of the low vertices, blocks[i][q]: (A, m, m))
+    cell_blocks: object      # the same blocks of one cell, not vectorized (for the analysis)
+
+
+@functools.lru_cache(maxsize=64)
+def _cells(plan) -> _Cells:
     f = plan.lagrangian.flat()
     dt, ds = plan.grid.dt, plan.grid.ds
     offsets = plan.lagrangian.cell.offsets
     n = len(offsets)
-    A = plan.grid.A
-    upper = [k for k, (dj, _) in enumerate(offsets) if dj == 1]
-    grad = jax.grad(f, argnums=tuple(upper))
-    cells = jax.vmap(lambda *args: grad(*args[:n], dt, ds, *args[n:]),
-                     in_axes=(0,) * n + (None, 0))
+    low = tuple(k for k, (dj, _) in enumerate(offsets) if dj == 0)
+    high = tuple(k for k, (dj, _) in enumerate(offsets) if dj == 1)
 
-    def strip(low, high, j):
-        levels = (low, high)
-        values = [levels[dj][da : da + A] for dj, da in offsets]
-        terms = cells(*values, j, jnp.arange(A))
-        return _scatter_some(terms, [offsets[k] for k in upper], A)
+    def cell(*args):
+        return f(*args[:n], dt, ds, *args[n:])
 
-    return strip
+    grad_low = jax.grad(cell, argnums=low)
+    grad_high = jax.grad(cell, argnums=high)
+
+    def blocks(*args):
+        """``(∂L/∂y_k for k in low, [[∂²L/∂y_k∂y_l for l in high] for k in low])``."""
+        def partials(*hv):
+            full = list(args)
+            for k, v in zip(high, hv, strict=True):
+                full[k] = v
+            g = grad_low(*full)
+            return g, g
+
+        jac, g = jax.jacfwd(partials, argnums=tuple(range(len(high))), has_aux=True)(
+            *(args[k] for k in high))
+        return g, jac
+
+    def vec(fun):
+        return jax.vmap(fun, in_axes=(0,) * n + (None, 0))
+
+    return _Cells(low, high, vec(grad_high), vec(grad_low), vec(blocks), blocks)
 
 
-def _scatter_some(terms, offsets, A: int):
+def _scatter(terms, das, A: int):
     """``Σ_k terms_k`` placed at the rows ``a + da_k``, and the same sum of magnitudes."""
     rows = scale = 0.0
-    for term, (_, da) in zip(terms, offsets, strict=True):
+    for term, da in zip(terms, das, strict=True):
         pad = [(da, 1 - da), (0, 0)]
         rows = rows + jnp.pad(term, pad)
         scale = scale + jnp.pad(jnp.abs(term), pad)
     return rows, scale
 
 
-def _strip_blocks(plan, low, j, fixed, target):
-    """``u -> (rows, scale, L, D, U)`` of the level equations at level ``j`` from the cells of
-    strip ``j``: the rows of their vertices on level ``j`` and, by ``2 m`` forward-mode
-    products of the cell partials (one per unknown vertex and component), the blocks
-    ``∂R_a/∂u_{a'}``: vertex ``k`` on level ``j`` and vertex ``l`` on level ``j+1`` of cell
-    ``a`` give the block of row ``a + da_k``, column ``a + da_l``."""
-    f = plan.lagrangian.flat()
-    dt, ds = plan.grid.dt, plan.grid.ds
+def _bands(plan, cells: _Cells, jac):
+    """The blocks ``(L, D, U)``, each ``(A+1, m, m)``, of the rows from the cell blocks: the
+    block of cell ``a``, vertex ``k`` (level ``j``), vertex ``l`` (level ``j+1``) belongs to row
+    ``a + da_k``, column ``a + da_l``."""
     offsets = plan.lagrangian.cell.offsets
-    n = len(offsets)
+    A, m = plan.grid.A, plan.lagrangian.fiber_size
+    bands = [jnp.zeros((A + 1, m, m)) for _ in range(3)]
+    for i, k in enumerate(cells.low):
+        dak = offsets[k][1]
+        for q, l in enumerate(cells.high):
+            band = offsets[l][1] - dak + 1
+            bands[band] = bands[band] + jnp.pad(jac[i][q], [(dak, 1 - dak), (0, 0), (0, 0)])
+    return bands
+
+
+def _masks(plan):
+    """Static masks of the prescribed rows: ``fixed (A+1,)`` and, for the blocks, the rows
+    kept free and the lower/upper blocks kept (the columns of prescribed values vanish)."""
     A = plan.grid.A
-    m = low.shape[-1]
-    a_idx = jnp.arange(A)
-    rows_k = [k for k, (dj, _) in enumerate(offsets) if dj == 0]
-    cols_l = [k for k, (dj, _) in enumerate(offsets) if dj == 1]
-    # only the partials of the vertices on level j enter the rows of level j
-    grad = jax.grad(f, argnums=tuple(rows_k))
-    cells = jax.vmap(lambda *args: grad(*args[:n], dt, ds, *args[n:]),
-                     in_axes=(0,) * n + (None, 0))
-    fixed_col = fixed[:, None]
+    fixed = np.zeros(A + 1, dtype=bool)
+    fixed[0] = not plan.left_natural
+    fixed[A] = not plan.right_natural
+    free = ~fixed
+    keep_lower = free & np.roll(free, 1)
+    keep_upper = free & np.roll(free, -1)
+    return fixed, free, keep_lower, keep_upper
 
-    def at_cells(high_values):
-        values, it = [], iter(high_values)
-        for dj, da in offsets:
-            values.append(next(it) if dj == 1 else low[da : da + A])
-        return cells(*values, j, a_idx)
 
-    eye = jnp.eye(m)
-    seeds = []
-    for i in range(len(cols_l)):
-        for c in range(m):
-            seeds.append([jnp.broadcast_to(eye[c], (A, m)) if q == i else jnp.zeros((A, m))
-                          for q in range(len(cols_l))])
-    seeds = [jnp.stack([s[q] for s in seeds]) for q in range(len(cols_l))]
+def _masked_bands(plan, lower, diag, upper):
+    _fixed, free, keep_lower, keep_upper = _masks(plan)
+    eye = jnp.eye(plan.lagrangian.fiber_size)
+    return (jnp.where(keep_lower[:, None, None], lower, 0.0),
+            jnp.where(free[:, None, None], diag, eye),
+            jnp.where(keep_upper[:, None, None], upper, 0.0))
 
-    def evaluate(u):
-        u = jnp.where(fixed_col, target, u)
-        high = [u[offsets[l][1] : offsets[l][1] + A] for l in cols_l]
-        terms, lin = jax.linearize(at_cells, high)
-        tangents = jax.vmap(lin)(seeds)          # per vertex in rows_k: (len(cols_l) m, A, m)
-        rows, scale = _scatter_some(terms, [offsets[k] for k in rows_k], A)
-        bands = [jnp.zeros((A + 1, m, m)) for _ in range(3)]
-        for i_k, k in enumerate(rows_k):
-            dak = offsets[k][1]
-            t = tangents[i_k].reshape(len(cols_l), m, A, m)      # [l, c, a, r]
-            for i, l in enumerate(cols_l):
-                block = jnp.transpose(t[i], (1, 2, 0))            # [a, r, c]
-                band = offsets[l][1] - dak + 1
-                bands[band] = bands[band] + jnp.pad(block, [(dak, 1 - dak), (0, 0), (0, 0)])
+
+class _Structure(NamedTuple):
+    linear: bool                 # the rows are affine in the level j+1
+    constant: bool               # ... with blocks independent of every value and of j
+    bands: tuple | None          # the masked blocks (L, D, U) when constant (numpy)
+    row_sums: np.ndarray | None  # |J_a| when constant
+    solver: str                  # "diagonal", "dense" or "banded"
+    inverse: np.ndarray | None   # the inverse diagonal blocks, or the dense inverse
+
+
+@functools.lru_cache(maxsize=64)
+def _structure(plan) -> _Structure:
+    """What the plan's cell tells about the level system, decided once per plan.
+
+    The blocks of one cell are traced at arbitrary values; the data-flow analysis of that
+    trace (:func:`msvi.solvers.dependence.dependencies`) says whether they read the values
+    of the upper vertices (if not, the rows are affine in the unknowns) and whether they read
+    any value or the step index ``j`` (if not, they are the same at every step and are
+    evaluated here, once)."""
+    cells = _cells(plan)
+    offsets = plan.lagrangian.cell.offsets
+    n, m, A = len(offsets), plan.lagrangian.fiber_size, plan.grid.A
+    y = jax.ShapeDtypeStruct((m,), jnp.float64)
+    index = jax.ShapeDtypeStruct((), jnp.int32)
+
+    def blocks_only(*args):
+        return cells.cell_blocks(*args)[1]
+
+    deps = dependencies(blocks_only, *([y] * n), index, index)
+    read = frozenset().union(*deps)
+    linear = not any(k in read for k in cells.high)
+    constant = linear and not any(k in read for k in range(n + 1))   # values and j
+    if not constant:
+        return _Structure(linear, False, None, None, "banded", None)
+    with jax.ensure_compile_time_eval():
+        zeros = jnp.zeros((A, m))
+        _, jac = cells.lower_and_blocks(*([zeros] * n), 0, jnp.arange(A))
+        bands = _masked_bands(plan, *_bands(plan, cells, jac))
+        row_sums = np.asarray(block_row_sums(*bands))
+    lower, diag, upper = (np.asarray(b) for b in bands)
+    if not np.any(lower) and not np.any(upper):
+        with np.errstate(all="ignore"):
+            try:
+                inverse = np.linalg.inv(diag)
+            except np.linalg.LinAlgError:
+                inverse = None
+        if inverse is not None and np.all(np.isfinite(inverse)):
+            return _Structure(True, True, (lower, diag, upper), row_sums, "diagonal", inverse)
+    if (A + 1) * m <= DENSE_LIMIT:
+        dense = np.zeros(((A + 1) * m, (A + 1) * m))
+        for a in range(A + 1):
+            rows = slice(a * m, (a + 1) * m)
+            dense[rows, rows] = diag[a]
+            if a > 0:
+                dense[rows, (a - 1) * m : a * m] = lower[a]
+            if a < A:
+                dense[rows, (a + 1) * m : (a + 2) * m] = upper[a]
+        with np.errstate(all="ignore"):
+            try:
+                inverse = np.linalg.inv(dense)
+            except np.linalg.LinAlgError:
+                inverse = None
+        if inverse is not None and np.all(np.isfinite(inverse)):
+            return _Structure(True, True, (lower, diag, upper), row_sums, "dense", inverse)
+    return _Structure(True, True, (lower, diag, upper), row_sums, "banded", None)
+
+
+def _correction(st: _Structure, bands, e):
+    """``J^{-1} E`` by the structure's solver."""
+    if st.solver == "diagonal":
+        if e.shape[1] == 1:
+            return e / st.bands[1][:, :, 0]
+        return jnp.einsum("aij,aj->ai", st.inverse, e)
+    if st.solver == "dense":
+        return (st.inverse @ e.reshape(-1)).reshape(e.shape)
+    return block_tridiagonal_solve(*bands, e)
+
+
+class _Level:
+    """The level equations of step ``j``: rows, scales and blocks as functions of
+    ``u = φ^{j+1}``."""
+
+    def __init__(self, plan, prev, cur, target, j):
+        self.plan, self.cur, self.target, self.j = plan, cur, target, j
+        self.cells = cells = _cells(plan)
+        A = plan.grid.A
+        self.offsets = offsets = plan.lagrangian.cell.offsets
+        self.a_idx = jnp.arange(A)
+        self.fixed = _masks(plan)[0]
+        # the partials of the level-j vertices of strip j-1 (all of their arguments known)
+        strip = (prev, cur)
+        values = [strip[dj][da : da + A] for dj, da in offsets]
+        terms = cells.upper_partials(*values, j - 1, self.a_idx)
+        self.known, self.known_scale = _scatter(terms, [offsets[k][1] for k in cells.high], A)
+
+    def _values(self, u):
+        A = self.plan.grid.A
+        u = jnp.where(self.fixed[:, None], self.target, u)
+        strip = (self.cur, u)
+        return [strip[dj][da : da + A] for dj, da in self.offsets]
+
+    def _finish(self, u, terms):
+        das = [self.offsets[k][1] for k in self.cells.low]
+        rows, scale = _scatter(terms, das, self.plan.grid.A)
+        fixed = self.fixed
+        rows = jnp.where(fixed[:, None], u - self.target, rows + self.known)
+        scale = jnp.where(fixed, 0.0, jnp.max(scale + self.known_scale, axis=1))
+        return rows, scale
+
+    def rows(self, u):
+        """``(E, S)``: the rows ``(A+1, m)`` and their scales ``(A+1,)``."""
+        terms = self.cells.lower_partials(*self._values(u), self.j, self.a_idx)
+        return self._finish(u, terms)
+
+    def cell_quantities(self, u):
+        """The partials of the level-``j`` vertices of each cell of strip ``j`` and their
+        blocks (all the transcendental work of an evaluation)."""
+        return self.cells.lower_and_blocks(*self._values(u), self.j, self.a_idx)
+
+    def assemble(self, u, quantities):
+        """``(E, S, (L, D, U))`` from :meth:`cell_quantities` (scatters only)."""
+        terms, jac = quantities
+        rows, scale = self._finish(u, terms)
+        bands = tuple(_masked_bands(self.plan, *_bands(self.plan, self.cells, jac)))
         return rows, scale, bands
 
-    return evaluate
+    def full(self, u):
+        """``(E, S, (L, D, U))``."""
+        return self.assemble(u, self.cell_quantities(u))
+
+
+def _iterate(plan, st: _Structure, level: _Level, guess):
+    """Correct and test until every row passes (at most ``max_iter`` evaluations); returns
+    ``(u, converged, rel, evaluations)``, ``u`` the last level tested."""
+    if not st.linear:
+        return _iterate_nonlinear(plan, st, level, guess)
+    rtol, max_iter = plan.rtol, plan.max_iter
+    if st.constant:
+        bands, row_sums = st.bands, st.row_sums
+        e, s = level.rows(guess)
+    else:
+        e, s, bands = level.full(guess)
+        row_sums = block_row_sums(*bands)
+    done, rel = row_test(e, s, row_sums, guess, rtol)
+
+    def body(state):
+        u, e, _, _, it, _ = state
+        step = _correction(st, bands, e)
+        # a non-finite correction (a singular Jacobian, an overflow) ends the iteration at
+        # the last finite iterate, whose residuals then name the rows that failed
+        finite = jnp.all(jnp.isfinite(step))
+        u = jnp.where(finite, u - step, u)
+        e, s = level.rows(u)       # the blocks do not depend on u
+        done, rel = row_test(e, s, row_sums, u, rtol)
+        return u, e, done, rel, it + 1, ~finite
+
+    def cond(state):
+        *_, done, _, it, stuck = state
+        return jnp.logical_and(jnp.logical_and(~jnp.all(done), it < max_iter), ~stuck)
+
+    state = (guess, e, done, rel, jnp.asarray(1), jnp.asarray(False))
+    if max_iter > 1:
+        # the first correction and test unconditionally, outside the loop (so that what the
+        # two evaluations share, e.g. the potential at level j, is computed once)
+        state = body(state)
+        state = jax.lax.while_loop(cond, body, state)
+    u, _, done, rel, it, _ = state
+    return u, jnp.logical_and(done, jnp.isfinite(rel)), rel, it
+
+
+def _iterate_nonlinear(plan, st: _Structure, level: _Level, guess, unrolled: int = 2):
+    """:func:`_iterate` for rows nonlinear in ``u``: every evaluation computes the blocks.
+    The first ``unrolled`` corrections and tests are made unconditionally, outside the loop
+    (a loop iteration costs a sequence of separately dispatched kernels; straight-line code
+    is fused further); the loop takes over only where they do not suffice."""
+    rtol, max_iter = plan.rtol, plan.max_iter
+    e, s, bands = level.full(guess)
+    done, rel = row_test(e, s, block_row_sums(*bands), guess, rtol)
+
+    def body(state):
+        u, e, bands, _, _, it, _ = state
+        step = block_tridiagonal_solve(*bands, e)
+        # a non-finite correction (a singular Jacobian, an overflow) ends the iteration at
+        # the last finite iterate, whose residuals then name the rows that failed
+        finite = jnp.all(jnp.isfinite(step))
+        u = jnp.where(finite, u - step, u)
+        e, s, bands = level.full(u)
+        done, rel = row_test(e, s, block_row_sums(*bands), u, rtol)
+        return u, e, bands, done, rel, it + 1, ~finite
+
+    def cond(state):
+        *_, done, _, it, stuck = state
+        return jnp.logical_and(jnp.logical_and(~jnp.all(done), it < max_iter), ~stuck)
+
+    state = (guess, e, bands, done, rel, jnp.asarray(1), jnp.asarray(False))
+    for _ in range(min(unrolled, max_iter - 1)):
+        state = body(state)
+    state = jax.lax.while_loop(cond, body, state)
+    u, _, _, done, rel, it, _ = state
+    return u, jnp.logical_and(done, jnp.isfinite(rel)), rel, it
+
+
+def _implicit_solve(plan, st: _Structure):
+    """The nonlinear level solve ``(φ^{j-1}, φ^j, b^{j+1}, j) -> φ^{j+1}`` with the derivative
+    of the implicit function: ``δu = -J(u)^{-1} (∂R/∂(φ^{j-1}, φ^j, b) · δ)`` at the solution."""
+
+    @jax.custom_jvp
+    def solve(prev, cur, target, j):
+        level = _Level(plan, prev, cur, target, j)
+        guess = jnp.where(level.fixed[:, None], target, 2.0 * cur - prev)
+        u, ok, rel, it = _iterate(plan, st, level, guess)
+        return u, ok.astype(jnp.float64), rel, it.astype(jnp.float64)
+
+    @solve.defjvp
+    def solve_jvp(primals, tangents):
+        prev, cur, target, j = primals
+        d_prev, d_cur, d_target, _ = tangents
+        out = solve(prev, cur, target, j)
+        u = out[0]
+
+        def rows(prev, cur, target):
+            return _Level(plan, prev, cur, target, j).rows(u)[0]
+
+        _, d_rows = jax.jvp(rows, (prev, cur, target), (d_prev, d_cur, d_target))
+        _, _, bands = _Level(plan, prev, cur, target, j).full(u)
+        du = -block_tridiagonal_solve(*bands, d_rows)
+        return out, (du, *(jnp.zeros_like(x) for x in out[1:]))
+
+    return solve
 
 
 def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False):
     """``(φ^{j-1}, φ^j) -> (φ_A^j, φ^{j+1})`` and diagnostics, as the triangle step returns
     them (``φ_A^j`` is unchanged here)."""
     A = plan.grid.A
-    offsets = plan.lagrangian.cell.offsets
-    known, known_scale = _upper_partials(plan)(prev, cur, j - 1)   # from strip j-1
-    fixed = jnp.zeros(A + 1, dtype=bool)
+    st = _structure(plan)
+    fixed = _masks(plan)[0]
     target = jnp.zeros_like(cur)
-    if not plan.left_natural:
-        fixed = fixed.at[0].set(True)
+    if fixed[0]:
         target = target.at[0].set(left_vals[j + 1])
-    if not plan.right_natural:
-        fixed = fixed.at[A].set(True)
+    if fixed[A]:
         target = target.at[A].set(right_vals[j + 1])
-    fixed_col = fixed[:, None]
-
-    evaluate = _strip_blocks(plan, cur, j, fixed, target)
-    free = (~fixed)[:, None, None]
-    eye = jnp.eye(cur.shape[-1])
-    # the prescribed values enter the other rows as constants (their columns vanish): the
-    # prescribed rows u_a - b_a decouple from the system and are solved exactly
-    keep_lower = free & jnp.roll(free, 1, axis=0)
-    keep_upper = free & jnp.roll(free, -1, axis=0)
-
-    def jacobian(u):
-        rows, scale, (lower, diag, upper) = evaluate(u)
-        rows = jnp.where(fixed_col, u - target, rows + known)
-        scale = jnp.where(fixed, 0.0, jnp.max(scale + known_scale, axis=1))
-        diag = jnp.where(free, diag, eye)
-        return (rows, scale, jnp.where(keep_lower, lower, 0.0), diag,
-                jnp.where(keep_upper, upper, 0.0))
-
-    guess = jnp.where(fixed_col, target, 2.0 * cur - prev)
-    res = newton_banded(None, guess, plan.rtol, plan.max_iter, jacobian=jacobian)
-    ok = res.converged | fixed
-    rel = jnp.where(fixed, 0.0, res.residual)
+    if st.linear:
+        level = _Level(plan, prev, cur, target, j)
+        guess = jnp.where(fixed[:, None], target, 2.0 * cur - prev)
+        u, converged, rel, it = _iterate(plan, st, level, guess)
+    else:
+        u, converged, rel, it = _implicit_solve(plan, st)(prev, cur, target, j)
+        converged, it = converged > 0.5, it.astype(jnp.int32)
+    ok = converged | fixed
+    rel = jnp.where(fixed, 0.0, rel)
     if details:
         return ok, rel
-    return cur[A], res.z, jnp.all(ok), jnp.max(rel), res.iterations
+    return cur[A], u, jnp.all(ok), jnp.max(rel), it
