@@ -1,13 +1,19 @@
 """One time step on rectangle cells against one time step on triangles: sine-Gordon and
-Klein–Gordon, A = 160 elements, measured side by side after compilation.
+Klein–Gordon, A = 160 elements, measured side by side after compilation; then the cost per
+unit of accuracy on the sine-Gordon kink.
 
-    python benchmarks/rectangle.py [--A 160] [--steps 2000] [--repeat 5]
+    python benchmarks/rectangle.py [--A 160] [--steps 2000] [--repeat 5] [--accuracy-only]
 
 For each model it prints the cost of one step (best of --repeat runs of --steps steps,
 divided by the number of steps; the repeats alternate between the schemes) for the triangle scheme (explicit, one vectorized local
 Newton), the trapezoidal and the midpoint rectangle schemes (implicit across a: a
 block-tridiagonal Newton solve per step), the Newton iterations per step, and the ratios to
 the triangle step.
+
+Cost per unit of accuracy: the moving kink (velocity 0.5, exact solution), prescribed ends,
+Δt = Δs/2, marched to t = 4 on four grids (Δs = 0.2 .. 0.025); for each scheme the wall time
+of the whole march after compilation (best of --repeat, alternating), the largest error at
+t = 4 and their product, error x seconds (lower is better: less error for the same time).
 """
 
 from __future__ import annotations
@@ -23,10 +29,52 @@ from msvi.models import kink, klein_gordon, plane_wave, sine_gordon
 RULES = ("triangle", "trapezoidal", "midpoint")
 
 
+CLOCK = time.perf_counter
+CLOCK_NAME = "wall"
+
+
 def timed(run) -> float:
-    start = time.perf_counter()
+    start = CLOCK()
     run()
-    return time.perf_counter() - start
+    return CLOCK() - start
+
+
+def accuracy(repeat: int) -> None:
+    """Error reached against wall time, the kink on four grids, the three schemes."""
+    exact = kink(velocity=0.5)
+    T = 4.0
+    runs, errors, sizes = {}, {}, []
+    for ds in (0.2, 0.1, 0.05, 0.025):
+        dt = 0.5 * ds
+        grid = msvi.Grid(N=round(T / dt), A=round(20 / ds), dt=dt, ds=ds, s0=-10.0)
+        sizes.append((ds, grid))
+        s = grid.positions
+        phi0, phi1 = np.asarray(exact(0.0, s)), np.asarray(exact(dt, s))
+        left = np.asarray(exact(grid.times, s[0]))
+        right = np.asarray(exact(grid.times, s[-1]))
+        final = np.asarray(exact(T, s))
+        for rule in RULES:
+            lag = sine_gordon(rule)
+
+            def run(lag=lag, grid=grid, phi0=phi0, phi1=phi1, left=left, right=right):
+                return msvi.time_stepping(lag, grid, phi0, phi1, left=left, right=right,
+                                          chunk=grid.N)
+
+            errors[ds, rule] = float(np.abs(run().phi[-1] - final).max())  # compiles
+            runs[ds, rule] = run
+    best = {key: np.inf for key in runs}
+    for _ in range(repeat):
+        for key, run in runs.items():
+            best[key] = min(best[key], timed(run))
+    print(f"\nsine-gordon kink to t = {T:g}, dt = ds/2: max error at t = {T:g}, {CLOCK_NAME} time "
+          f"of the march, error x seconds; best of {repeat}")
+    print(f"{'ds':>6s} {'A':>4s} {'N':>4s}  " + "  ".join(f"{rule:>30s}" for rule in RULES))
+    for ds, grid in sizes:
+        cols = []
+        for rule in RULES:
+            err, sec = errors[ds, rule], best[ds, rule]
+            cols.append(f"{err:9.2e} {sec * 1e3:8.2f} ms {err * sec:9.2e}")
+        print(f"{ds:6.3f} {grid.A:4d} {grid.N:4d}  " + "  ".join(cols))
 
 
 def main() -> None:
@@ -34,7 +82,19 @@ def main() -> None:
     parser.add_argument("--A", type=int, default=160)
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--accuracy-only", action="store_true",
+                        help="only the cost per unit of accuracy")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="wall time, or the process's CPU time (steadier on a machine "
+                             "shared with other work)")
     args = parser.parse_args()
+    global CLOCK, CLOCK_NAME
+    CLOCK = time.perf_counter if args.clock == "wall" else time.process_time
+    CLOCK_NAME = args.clock
+    print(f"clock: {args.clock}")
+    if args.accuracy_only:
+        accuracy(args.repeat)
+        return
 
     ds = 20.0 / args.A
     dt = 0.5 * ds
@@ -73,6 +133,7 @@ def main() -> None:
             print(f"{name:18s} {rule:12s} {cost * 1e6:8.1f} us/step  "
                   f"{iterations[name, rule]} Newton iterations  "
                   f"ratio to triangle {best[name, rule] / base:5.2f}")
+    accuracy(args.repeat)
 
 
 if __name__ == "__main__":
