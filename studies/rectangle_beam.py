@@ -24,7 +24,14 @@ import numpy as np
 
 from msvi import Grid, NewtonError
 from msvi.lie import lie_space_stepping, lie_time_stepping
-from msvi.models.beam import Beam, CrossSection, Material, advance, from_strain, seed_end_motion
+from msvi.models.beam import (
+    Beam,
+    CrossSection,
+    Material,
+    advance,
+    from_strain,
+    seed_end_motion,
+)
 from msvi.models.beam.scenarios import SCENARIOS
 from msvi.models.beam.vibration import convergence_study
 

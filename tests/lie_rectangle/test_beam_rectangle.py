@@ -7,8 +7,12 @@ import numpy as np
 import pytest
 
 from msvi.grid import RECTANGLE
-from msvi.lie.rectangle import (LieRectangleLagrangian, rectangle_momentum_maps,
-                                rectangle_stationarity, rectangle_stationarity_scale)
+from msvi.lie.rectangle import (
+    LieRectangleLagrangian,
+    rectangle_momentum_maps,
+    rectangle_stationarity,
+    rectangle_stationarity_scale,
+)
 from msvi.models.beam import Beam, CrossSection, Material
 from msvi.models.beam.scenarios import SPECS, build
 from msvi.models.beam.vibration import convergence_study, rectangle_cantilever_modes
@@ -120,7 +124,13 @@ def test_diagnostics_of_a_rectangle_beam(quadrature):
     """momentum_maps and the energies accept a rectangle beam: J_L equals the rectangle
     momentum maps' strip sums; a rigid translation has E_L = kinetic energy ½ ρA L |v|²."""
     from msvi import Grid
-    from msvi.models.beam import advance, momentum_maps, space_energy, straight, time_energy
+    from msvi.models.beam import (
+        advance,
+        momentum_maps,
+        space_energy,
+        straight,
+        time_energy,
+    )
 
     beam = Beam(Material.rubber(), CrossSection.square(0.01), quadrature=quadrature)
     grid = Grid(N=3, A=4, dt=1e-3, ds=0.05)
@@ -133,7 +143,7 @@ def test_diagnostics_of_a_rectangle_beam(quadrature):
     mass = beam.material.rho * beam.section.A * grid.L
     np.testing.assert_allclose(E, 0.5 * mass * 0.05, rtol=1e-12)
     assert space_energy(beam, grid, g).shape == (grid.A,)
-    JL, JN, sl, sn = momentum_maps(beam, grid, g)
+    JL, _, _, _ = momentum_maps(beam, grid, g)
     np.testing.assert_allclose(JL[:, 3:], np.broadcast_to(mass * v[3:], (grid.N, 3)),
                                rtol=1e-12, atol=1e-15)
 

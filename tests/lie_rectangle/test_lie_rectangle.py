@@ -14,9 +14,15 @@ from msvi.lie import Cayley, Exponential, se3, so3
 from msvi.lie.equations import stationarity, stationarity_scale
 from msvi.lie.lagrangian import LieLagrangian
 from msvi.lie.marching import lie_space_stepping, lie_time_stepping
-from msvi.lie.rectangle import (QUADRATURES, LieRectangleLagrangian, generic_stationarity,
-                                rectangle_momentum_maps, rectangle_stationarity,
-                                rectangle_stationarity_scale, untrivialized_triangle)
+from msvi.lie.rectangle import (
+    QUADRATURES,
+    LieRectangleLagrangian,
+    generic_stationarity,
+    rectangle_momentum_maps,
+    rectangle_stationarity,
+    rectangle_stationarity_scale,
+    untrivialized_triangle,
+)
 from msvi.lie.rectangle_marching import rectangle_time_evolution
 from msvi.structure.cartan import multisymplectic_form_formula
 from msvi.structure.evolution import space_momenta, time_momenta
@@ -238,7 +244,7 @@ def test_heavy_rod_with_a_moving_clamp_solves_the_dcel(quadrature):
     g0 = se3.from_rotation_translation(jnp.broadcast_to(jnp.eye(3), (grid.A + 1, 3, 3)),
                                        jnp.stack([0 * s, 0 * s, s], -1))
     g1 = jnp.matmul(g0, se3.cay(jnp.asarray(grid.dt * np.array([0.2, 0.0, 0.1, 0.0, 0.05, 0.0]))))
-    clamp = lambda t: np.asarray(se3.cay(jnp.asarray([0.0, 0.0, 0.3 * t, 0.0, 0.0, 0.0])))  # noqa: E731
+    clamp = lambda t: np.asarray(se3.cay(jnp.asarray([0.0, 0.0, 0.3 * t, 0.0, 0.0, 0.0])))
     g0, g1 = g0.at[0].set(clamp(0.0)), g1.at[0].set(clamp(grid.dt))
     sol = lie_time_stepping(lag, grid, g0, g1, left=clamp)
     np.testing.assert_array_equal(sol.phi[7, 0], clamp(7 * grid.dt))
@@ -246,5 +252,5 @@ def test_heavy_rod_with_a_moving_clamp_solves_the_dcel(quadrature):
     r = rectangle_stationarity(lag, grid, sol.phi, xi)
     sc = rectangle_stationarity_scale(lag, grid, sol.phi, xi)
     assert rel(r[1:-1, 1:], sc) <= 1e-12
-    Jm, Jp, scale = time_momenta(rectangle_momentum_maps(lag, grid, sol.phi, xi=xi), RECTANGLE)
+    _, Jp, scale = time_momenta(rectangle_momentum_maps(lag, grid, sol.phi, xi=xi), RECTANGLE)
     assert rel(Jp - Jp[0], scale) >= 1e-6

@@ -6,8 +6,12 @@ from msvi.lie.evolution import lie_space_lagrangian, lie_time_lagrangian
 from msvi.lie.lagrangian import LieLagrangian
 from msvi.lie.marching import MarchState, lie_space_stepping, lie_time_stepping
 from msvi.lie.momentum import lie_momentum_maps
-from msvi.lie.rectangle import (LieRectangleLagrangian, generic_stationarity,
-                                rectangle_momentum_maps, rectangle_stationarity)
+from msvi.lie.rectangle import (
+                                LieRectangleLagrangian,
+                                generic_stationarity,
+                                rectangle_momentum_maps,
+                                rectangle_stationarity,
+)
 from msvi.lie.retractions import Cayley, Exponential, Retraction
 
 __all__ = [

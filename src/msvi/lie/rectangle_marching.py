@@ -55,7 +55,12 @@ from ..solvers.banded import newton_banded
 from ..solvers.boundary import Natural, as_condition
 from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
-from .marching import _orthonormalize, _side_values, check_elements, check_retraction_domain
+from .marching import (
+    _orthonormalize,
+    _side_values,
+    check_elements,
+    check_retraction_domain,
+)
 from .rectangle import LieRectangleLagrangian
 
 __all__ = ["rectangle_time_stepping", "rectangle_space_stepping", "rectangle_time_evolution"]
