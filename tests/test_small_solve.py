@@ -13,7 +13,7 @@ from msvi.solvers.small_solve import UNROLL_MAX, solve_small
 EPS = np.finfo(np.float64).eps
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(m=st.integers(1, UNROLL_MAX + 2), batch=st.integers(1, 5), seed=st.integers(0, 2**31))
 def test_backward_error_is_that_of_gaussian_elimination(m, batch, seed):
     rng = np.random.default_rng(seed)

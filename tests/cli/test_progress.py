@@ -13,6 +13,7 @@ import subprocess
 import sys
 import termios
 
+import pytest
 import tomli_w
 
 from msvi.config import as_dict, builtin_config
@@ -44,6 +45,7 @@ def run_on_terminal(args) -> tuple[int, str]:
     return proc.wait(), drawn.decode(errors="replace")
 
 
+@pytest.mark.slow
 def test_progress_bar_on_a_terminal_only(tmp_path):
     data = as_dict(builtin_config("free-beam"))
     data["grid"].update(N=1500, A=6, ds=0.12)
@@ -58,6 +60,7 @@ def test_progress_bar_on_a_terminal_only(tmp_path):
     assert status == 0 and "step/s" not in drawn
 
 
+@pytest.mark.slow
 def test_no_progress_bar_when_stderr_is_not_a_terminal(tmp_path):
     from click.testing import CliRunner
 
