@@ -45,7 +45,6 @@ def newton(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax
         rtol: relative tolerance on the residual.
         max_iter: most residual evaluations.
     """
-    n = z0.shape[0]
 
     def evaluate(z):
         def fun(z):
