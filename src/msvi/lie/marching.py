@@ -265,8 +265,9 @@ def check_retraction_domain(lag: LieLagrangian, a, b, name: str) -> None:
                          f"outside the domain of the Cayley map (angles below 180 degrees)")
 
 
-def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
-           node_of, level_name, on_chunk=None, resume: MarchState | None = None):
+def check_march_data(lag, grid: Grid, g0, g1, level_name: str):
+    """The two given levels as float64 arrays ``(A+1, n, n)``, checked: shapes, group
+    elements, and both retraction domains (between the levels and between neighbours)."""
     n = lag.matrix_size
     for name, x in (("g0", g0), ("g1", g1)):
         x = np.asarray(x, dtype=np.float64)
@@ -276,6 +277,13 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
     g0, g1 = np.asarray(g0, dtype=np.float64), np.asarray(g1, dtype=np.float64)
     check_retraction_domain(lag, g0, g1, f"g0 -> g1 ({level_name} step)")
     check_retraction_domain(lag, g0[:-1], g0[1:], "g0 (neighbouring nodes)")
+    return g0, g1
+
+
+def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
+           node_of, level_name, on_chunk=None, resume: MarchState | None = None):
+    n = lag.matrix_size
+    g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
     plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
                  int(max_iter))
     lv = jnp.asarray(_side_values(lag, grid, left, "first"))

@@ -58,8 +58,7 @@ from ..solvers.solution import Solution
 from .marching import (
     _orthonormalize,
     _side_values,
-    check_elements,
-    check_retraction_domain,
+    check_march_data,
 )
 from .rectangle import LieRectangleLagrangian
 
@@ -233,14 +232,7 @@ def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
 def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
            node_of, level_name, on_chunk=None):
     n = lag.matrix_size
-    for name, x in (("g0", g0), ("g1", g1)):
-        x = np.asarray(x, dtype=np.float64)
-        if x.shape != (grid.A + 1, n, n):
-            raise ValueError(f"{name} must have shape {(grid.A + 1, n, n)}, got {x.shape}")
-        check_elements(lag, x, name)
-    g0, g1 = np.asarray(g0, dtype=np.float64), np.asarray(g1, dtype=np.float64)
-    check_retraction_domain(lag, g0, g1, f"g0 -> g1 ({level_name} step)")
-    check_retraction_domain(lag, g0[:-1], g0[1:], "g0 (neighbouring nodes)")
+    g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
     plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
                  int(max_iter))
     lv = jnp.asarray(_side_values(lag, grid, left, "first"))
