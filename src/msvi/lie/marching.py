@@ -362,15 +362,14 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     A :class:`~msvi.lie.rectangle.LieRectangleLagrangian` is marched by
     :func:`msvi.lie.rectangle_marching.rectangle_time_stepping` (one banded Newton solve per
     level; ``info["xi"]`` then has the velocities of all ``A+1`` time edges; ``on_chunk``
-    receives ``{"level", "g", "xi"}``; ``resume`` is not available for rectangles).
+    receives its own march state, which ``resume`` takes back).
     """
     if _is_rectangle(lagrangian):
-        if resume is not None:
-            raise ValueError("resume is not available for rectangle cells; rerun the march")
         from .rectangle_marching import rectangle_time_stepping
+        extra = {} if resume is None else {"resume": resume}
         return rectangle_time_stepping(lagrangian, grid, g0, g1, left=left, right=right,
                                        rtol=rtol, max_iter=max_iter, chunk=chunk,
-                                       on_chunk=on_chunk)
+                                       on_chunk=on_chunk, **extra)
     g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                              as_condition(right, "a=A"), rtol, max_iter, chunk,
                              node_of=lambda j, a: (j, a), level_name="level",
