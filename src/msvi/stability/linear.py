@@ -1,5 +1,5 @@
-"""The triangle scheme linearized about a uniform solution: its stencil, Fourier symbol and
-finite one-step map with boundary rows.
+"""The scheme linearized about a uniform solution: its stencil, Fourier symbol and finite
+one-step map with boundary rows, on the paper's triangles and on rectangle cells.
 
 **The DCEL as three terms.** The DCEL (3.4) at the node ``(j, a)`` is a sum of three terms,
 one per triangle that has ``(j, a)`` as a vertex,
@@ -55,6 +55,25 @@ level ``j`` (this is how the march determines ``φ_A^j``, see
 ``E`` the embedding of the free nodes into all nodes (zeros, slaved values), ``R_0, R_-`` the
 rows of the level-``j`` and level-``j-1`` blocks (boundary rows with their missing term), and
 ``P = diag(B_{1,0})``.
+
+**Rectangle cells** (``□_a^j = ((j,a), (j+1,a), (j,a+1), (j+1,a+1))``, docs/rectangle.md).
+The DCEL (3.4) at ``(j, a)`` has four terms, one per cell having the node as its vertex ``k``,
+
+    T1 = D_1 L_a^j,   T2 = D_2 L_a^{j-1},   T3 = D_3 L_{a-1}^j,   T4 = D_4 L_{a-1}^{j-1},
+
+and the stencil has the nine offsets ``|p|, |q| <= 1``. In general the term ``Tk`` is ``D_k L``
+of the cell with origin ``(j, a) - (dj_k, da_k)`` and reads the nodes
+``(dj_l - dj_k, da_l - da_k)`` of the cell (:func:`term_nodes`; for the triangle these are the
+three terms above). A natural side keeps the terms of the cells that exist: (3.5) at ``a = 0``
+is ``T1 + T2`` and at ``a = A`` it is ``T3 + T4``; on rectangles both contain the next level at
+the node itself, so the last side is a free node with its own row (nothing is slaved). The
+next level enters the rows ``a - 1, a, a + 1`` (``B_{1,±1} ≠ 0`` for the midpoint rule), so
+``P = R_+ E`` is block tridiagonal and
+
+    M = [[0, I], [-(R_+ E)^{-1} R_- E, -(R_+ E)^{-1} R_0 E]],
+
+which is the triangle's formula when ``R_+ E = diag(B_{1,0})``. The symbol is
+``S_p = Σ_q B_{p,q} e^{iqθ}`` for ``p = 1, 0, -1`` for every cell.
 """
 
 from __future__ import annotations
@@ -66,9 +85,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..grid import TRIANGLE, Cell
+
 __all__ = [
     "OFFSETS",
     "TERM_NODES",
+    "term_nodes",
+    "last_side_slaved",
+    "free_nodes",
     "Stencil",
     "scalar_stencil",
     "lie_stencil",
@@ -79,23 +103,47 @@ __all__ = [
     "apply_one_step",
 ]
 
-#: the nodes of each term, as offsets ``(dj, da)`` from the equation node, in vertex order
-TERM_NODES = {
-    "T1": ((0, 0), (1, 0), (0, 1)),
-    "T2": ((-1, 0), (0, 0), (-1, 1)),
-    "T3": ((0, -1), (1, -1), (0, 0)),
-}
-OFFSETS = ((-1, 0), (-1, 1), (0, -1), (0, 0), (0, 1), (1, -1), (1, 0))
+def term_nodes(cell: Cell) -> dict:
+    """The nodes of each DCEL term at a node, as offsets ``(dj, da)`` from the node, in the
+    cell's vertex order: ``Tk`` (``k = 1..n``) is ``D_k L_d`` of the cell whose vertex ``k`` is
+    the node, so its origin is at ``-(dj_k, da_k)`` and it reads ``(dj_l - dj_k, da_l - da_k)``.
+    """
+    return {f"T{k + 1}": tuple((dj - djk, da - dak) for dj, da in cell.offsets)
+            for k, (djk, dak) in enumerate(cell.offsets)}
+
+
+#: the nodes of each term of the triangle, as offsets ``(dj, da)`` from the equation node
+TERM_NODES = term_nodes(TRIANGLE)
+#: the offsets of the triangle's 7-point stencil
+OFFSETS = tuple(sorted({o for nodes in TERM_NODES.values() for o in nodes}))
+
+
+def last_side_slaved(cell: Cell) -> bool:
+    """Whether a natural last transverse side is *slaved*: its row (the terms of the cells
+    with ``da_k = 1``) does not read the next level at the node itself, offset ``(1, 0)``, so it
+    is a condition at level ``j`` that fixes ``ζ_n^j`` from ``ζ_{n-1}^j`` (the triangle's
+    ``T3 = 0``). On rectangles it reads it (``T3 + T4``) and the node is free."""
+    nodes = term_nodes(cell)
+    return not any((1, 0) in nodes[f"T{k + 1}"]
+                   for k, (_, da) in enumerate(cell.offsets) if da == 1)
+
+
+def free_nodes(cell: Cell, n: int, first: str = "natural", last: str = "natural") -> np.ndarray:
+    """The transverse nodes ``0..n`` whose values are the state of the march: not a prescribed
+    side, and not a slaved natural last side (:func:`last_side_slaved`)."""
+    first_nat, last_nat = _side(first, "first"), _side(last, "last")
+    stop = n + 1 if last_nat and not last_side_slaved(cell) else n
+    return np.arange(0 if first_nat else 1, stop)
 
 
 @dataclasses.dataclass(frozen=True)
 class Stencil:
     """The Jacobian blocks of the three DCEL terms about a uniform solution.
 
-    ``terms[T][(p, q)]``: ``(m, m)`` array, ``∂T/∂ζ`` at the node of offset ``(p, q)``.
-    ``scale``: the size of the terms at the reference (for the reference check) and
+    ``terms[T][(p, q)]``: ``(m, m)`` array, ``∂T/∂ζ`` at the node of offset ``(p, q)``
+    (``T = "T1".."Tn"``, one per vertex of ``cell``, :func:`term_nodes`).
     ``dt, ds``: the steps in the frame of this stencil (exchanged by :meth:`transposed`).
-    ``names``: component names of ``ζ`` (``m`` of them).
+    ``names``: component names of ``ζ`` (``m`` of them). ``cell``: the cell of the density.
     """
 
     terms: dict
@@ -103,6 +151,16 @@ class Stencil:
     dt: float
     ds: float
     names: tuple[str, ...]
+    cell: Cell = TRIANGLE
+
+    @property
+    def offsets(self) -> tuple:
+        """The offsets ``(p, q)`` of the stencil, sorted."""
+        return tuple(sorted({o for blocks in self.terms.values() for o in blocks}))
+
+    def vertex(self, term: str) -> tuple[int, int]:
+        """The vertex ``(dj_k, da_k)`` of the cell at which the term ``Tk`` sits."""
+        return self.cell.offsets[int(term[1:]) - 1]
 
     def block(self, offset) -> np.ndarray:
         """``B_{p,q} = Σ_T ∂T/∂ζ_{(p,q)}``, ``(m, m)``."""
@@ -122,32 +180,38 @@ class Stencil:
                     and np.all(np.abs(self.block((-1, 1))) <= tiny))
 
     def transposed(self) -> Stencil:
-        """The stencil of the space march: offsets ``(p, q) -> (q, p)``, ``T2 <-> T3``,
-        ``dt <-> ds`` (the transposed density of Sec. 3.2.2)."""
-        rename = {"T1": "T1", "T2": "T3", "T3": "T2"}
+        """The stencil of the space march: offsets ``(p, q) -> (q, p)``, ``dt <-> ds`` and the
+        term of the vertex ``(dj, da)`` renamed to that of ``(da, dj)`` (``T2 <-> T3`` on the
+        triangle and on the rectangle; the transposed density of Sec. 3.2.2)."""
+        offsets = self.cell.offsets
+        if sorted((da, dj) for dj, da in offsets) != sorted(offsets):
+            raise NotImplementedError(f"the cell {offsets} is not symmetric under "
+                                      f"(dj, da) -> (da, dj)")
+        rename = {f"T{k + 1}": f"T{offsets.index((da, dj)) + 1}"
+                  for k, (dj, da) in enumerate(offsets)}
         terms = {rename[t]: {(q, p): b for (p, q), b in blocks.items()}
                  for t, blocks in self.terms.items()}
-        return Stencil(terms, self.m, self.ds, self.dt, self.names)
+        return Stencil(terms, self.m, self.ds, self.dt, self.names, self.cell)
 
 
-def _jacobians(term_fns, m: int):
-    """``(values, jacobians)`` at ``ζ = 0`` of the three terms, each a function
-    ``(z0, z1, z2, dt, ds, *ref) -> (m,)`` of the three vertex perturbations; one compiled
-    program per model, the steps and the reference traced."""
+def _jacobians(term_fns, m: int, n_vertices: int = 3):
+    """``(values, jacobians)`` at ``ζ = 0`` of the terms, each a function
+    ``(z_1, .., z_n, dt, ds, *ref) -> (m,)`` of the ``n`` vertex perturbations of its cell; one
+    compiled program per model, the steps and the reference traced."""
 
     @jax.jit
     def run(dt, ds, *ref):
-        zero = jnp.zeros(m)
+        zeros = [jnp.zeros(m)] * n_vertices
         vals, jacs = {}, {}
         for name, fn in term_fns.items():
-            vals[name] = fn(zero, zero, zero, dt, ds, *ref)
-            jacs[name] = jax.jacfwd(fn, argnums=(0, 1, 2))(zero, zero, zero, dt, ds, *ref)
+            vals[name] = fn(*zeros, dt, ds, *ref)
+            jacs[name] = jax.jacfwd(fn, argnums=tuple(range(n_vertices)))(*zeros, dt, ds, *ref)
         return vals, jacs
 
     return run
 
 
-def _assemble(run, dt: float, ds: float, m: int, what: str, *ref) -> dict:
+def _assemble(run, dt: float, ds: float, m: int, what: str, *ref, cell: Cell = TRIANGLE) -> dict:
     vals, jacs = run(dt, ds, *ref)
     values = [np.asarray(v) for v in vals.values()]
     total, size = np.abs(sum(values)), sum(np.abs(v) for v in values)
@@ -156,36 +220,43 @@ def _assemble(run, dt: float, ds: float, m: int, what: str, *ref) -> dict:
                          f"{np.max(total):.3e} against terms of size {np.max(size):.3e}; "
                          f"linearize about a solution (e.g. a state with V'(phi) = 0)")
     return {name: {off: np.asarray(J, dtype=np.float64).reshape(m, m)
-                   for off, J in zip(TERM_NODES[name], jacs[name])} for name in jacs}
+                   for off, J in zip(term_nodes(cell)[name], jacs[name])} for name in jacs}
 
 
 @functools.lru_cache(maxsize=64)
 def _scalar_program(lagrangian, state: tuple):
     f = lagrangian.flat()
-    m = lagrangian.fiber_size
+    m, n = lagrangian.fiber_size, lagrangian.cell.n_vertices
     ref = jnp.asarray(state, dtype=jnp.float64)
 
     def partial(k):
         g = jax.grad(f, argnums=k)
-        return lambda z0, z1, z2, dt, ds: g(ref + z0, ref + z1, ref + z2, dt, ds, 0, 0).reshape(m)
 
-    return _jacobians({"T1": partial(0), "T2": partial(1), "T3": partial(2)}, m)
+        def term(*args):
+            *zs, dt, ds = args
+            return g(*(ref + z for z in zs), dt, ds, 0, 0).reshape(m)
+
+        return term
+
+    return _jacobians({f"T{k + 1}": partial(k) for k in range(n)}, m, n)
 
 
 def scalar_stencil(lagrangian, dt: float, ds: float, state=0.0) -> Stencil:
     """The stencil of a density on a vector space about the constant field ``φ̄ = state``.
 
-    ``T1 = D_1 L(φ̄+ζ_0, φ̄+ζ_1, φ̄+ζ_2)`` etc. by automatic differentiation of
-    ``lagrangian`` (a :class:`msvi.DiscreteLagrangian`); ``dt, ds`` may be any positive steps.
-    Raises ``ValueError`` if the constant state is not a solution (``V'(φ̄) ≠ 0``).
+    ``Tk = D_k L_d(φ̄+ζ_1, .., φ̄+ζ_n)`` of the cell whose vertex ``k`` is the node, by
+    automatic differentiation of ``lagrangian`` (a :class:`msvi.DiscreteLagrangian` on
+    triangles or rectangles, e.g. ``wave(c, quadrature="midpoint")``); ``dt, ds`` may be any
+    positive steps. Raises ``ValueError`` if the constant state is not a solution of the DCEL
+    (3.4) (``V'(φ̄) ≠ 0``).
     """
     dt, ds = _positive(dt, "dt"), _positive(ds, "ds")
-    m = lagrangian.fiber_size
+    m, cell = lagrangian.fiber_size, lagrangian.cell
     ref = tuple(np.broadcast_to(np.asarray(state, dtype=np.float64).reshape(-1), (m,)).tolist())
     terms = _assemble(_scalar_program(lagrangian, ref), dt, ds, m,
-                      f"the constant state {list(ref)}")
+                      f"the constant state {list(ref)}", cell=cell)
     names = ("phi",) if m == 1 else tuple(f"phi{i}" for i in range(m))
-    return Stencil(terms, m, dt, ds, names)
+    return Stencil(terms, m, dt, ds, names, cell)
 
 
 @functools.lru_cache(maxsize=64)
@@ -274,13 +345,12 @@ def _positive(x, name: str) -> float:
 
 def symbol(stencil: Stencil, theta: float) -> np.ndarray:
     """The companion matrix ``(2m, 2m)`` of one step for the mode ``e^{iθa}``: it maps
-    ``(ẑ^{j-1}, ẑ^j)`` to ``(ẑ^j, ẑ^{j+1})``."""
-    e, ei = np.exp(1j * theta), np.exp(-1j * theta)
-    B = stencil.block
-    Sp = B((1, 0)) + B((1, -1)) * ei
-    S0 = B((0, -1)) * ei + B((0, 0)) + B((0, 1)) * e
-    Sm = B((-1, 0)) + B((-1, 1)) * e
+    ``(ẑ^{j-1}, ẑ^j)`` to ``(ẑ^j, ẑ^{j+1})``; ``S_p = Σ_q B_{p,q} e^{iqθ}``."""
     m = stencil.m
+    S = {p: np.zeros((m, m), dtype=complex) for p in (-1, 0, 1)}
+    for p, q in stencil.offsets:
+        S[p] = S[p] + stencil.block((p, q)) * np.exp(1j * q * theta)
+    Sp, S0, Sm = S[1], S[0], S[-1]
     top = np.hstack([np.zeros((m, m)), np.eye(m)])
     bottom = -np.linalg.solve(Sp, np.hstack([Sm, S0]))
     return np.vstack([top, bottom])
@@ -326,47 +396,52 @@ def one_step_matrix(stencil: Stencil, n: int, first: str = "natural",
     """The finite one-step matrix with the boundary rows of the sides ``first`` (transverse
     index 0) and ``last`` (index ``n``), each ``"natural"`` or ``"prescribed"``.
 
-    Rows: interior DCEL ``T1 + T2 + T3`` at ``1 <= a <= n - 1``; a natural first side has the
-    row ``T1 + T2`` at ``a = 0`` (3.5)/(4.8); a natural last side slaves ``ζ_n`` to
-    ``ζ_{n-1}`` by ``T3 = 0`` at ``a = n``.
+    Rows: the interior DCEL (3.4), the sum of all terms, at ``1 <= a <= n - 1``; a natural side
+    keeps the terms of the cells that exist (origin ``a - da_k`` in ``0..n-1``): (3.5)/(4.8)
+    ``T1 + T2`` at ``a = 0``; at ``a = n`` the triangle's ``T3 = 0`` slaves ``ζ_n`` to
+    ``ζ_{n-1}`` (:func:`last_side_slaved`), the rectangle's ``T3 + T4`` is the row of a free
+    node. The next level solves ``(R_+ E) ζ^{j+1} = -(R_0 E ζ^j + R_- E ζ^{j-1})``.
     """
     n = int(n)
     if n < 2:
         raise ValueError(f"the transverse direction needs at least 2 intervals, got n={n}")
-    if not stencil.split:
-        raise NotImplementedError("one-step matrices of non-split densities (the step is lower "
-                                  "bidiagonal); every model of msvi is split")
-    first_nat, last_nat = _side(first, "first"), _side(last, "last")
+    cell = stencil.cell
+    slaved = _side(last, "last") and last_side_slaved(cell)
+    if slaved and not stencil.split:
+        raise NotImplementedError("one-step matrices of non-split triangle densities (the step "
+                                  "is lower bidiagonal); every model of msvi is split")
     m = stencil.m
-    free = np.arange(0 if first_nat else 1, n)
+    free = free_nodes(cell, n, first, last)
     f = len(free)
+
+    def kept(a):
+        return [t for t in stencil.terms if 0 <= a - stencil.vertex(t)[1] <= n - 1]
+
     embed = np.zeros(((n + 1) * m, f * m))
     for i, a in enumerate(free):
         embed[a * m:(a + 1) * m, i * m:(i + 1) * m] = np.eye(m)
-    if last_nat:
-        T3 = stencil.terms["T3"]
-        slave = -np.linalg.solve(T3[(0, 0)], T3[(0, -1)])   # ζ_n = slave ζ_{n-1}
+    if slaved:      # ζ_n = slave ζ_{n-1}, from the row at a = n at level j
+        row = {}
+        for t in kept(n):
+            for off, b in stencil.terms[t].items():
+                row[off] = row.get(off, 0.0) + b
+        slave = -np.linalg.solve(row[(0, 0)], row[(0, -1)])
         embed[n * m:(n + 1) * m, (f - 1) * m:f * m] = slave
-    R0 = np.zeros((f * m, (n + 1) * m))
-    Rm = np.zeros((f * m, (n + 1) * m))
-    P = np.zeros((f * m, f * m))
+    R = {p: np.zeros((f * m, (n + 1) * m)) for p in (-1, 0, 1)}
     for i, a in enumerate(free):
         rows = slice(i * m, (i + 1) * m)
-        for term, blocks in stencil.terms.items():
-            if term == "T3" and a == 0:     # natural first side: (3.5) at a = 0
-                continue
-            for (p, q), b in blocks.items():
+        for t in kept(a):
+            for (p, q), b in stencil.terms[t].items():
                 col = a + q
-                if p == 1:
-                    if q == 0:
-                        P[rows, rows] += b
-                    continue                 # B_{1,-1} = 0 (split)
-                if not 0 <= col <= n:
-                    continue
-                target = R0 if p == 0 else Rm
-                target[rows, col * m:(col + 1) * m] += b
+                if 0 <= col <= n:
+                    R[p][rows, col * m:(col + 1) * m] += b
     top = np.hstack([np.zeros((f * m, f * m)), np.eye(f * m)])
-    bottom = -np.linalg.solve(P, np.hstack([Rm @ embed, R0 @ embed]))
+    try:
+        bottom = -np.linalg.solve(R[1] @ embed, np.hstack([R[-1] @ embed, R[0] @ embed]))
+    except np.linalg.LinAlgError:
+        raise ValueError(f"the step of the march is singular at dt={stencil.dt!r}, "
+                         f"ds={stencil.ds!r} (marching frame): the next level is not "
+                         f"determined by the rows") from None
     return OneStep(np.vstack([top, bottom]), free, embed, m)
 
 

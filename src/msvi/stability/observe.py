@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import NewtonError
+from .linear import free_nodes
 from .predict import DEFAULT_THRESHOLD
 from .problems import Problem
 
@@ -63,8 +64,7 @@ class Observation:
 
 
 def _free(problem: Problem) -> np.ndarray:
-    first, last = problem.sides
-    return np.arange(0 if first == "natural" else 1, problem.transverse)
+    return free_nodes(problem.cell, problem.transverse, *problem.sides)
 
 
 def reference_data(problem: Problem):

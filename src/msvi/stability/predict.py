@@ -186,19 +186,28 @@ def march_amplification(M: np.ndarray, n: int):
     return rms[0], rms[1], worst, u
 
 
-def _dominant_mode(u: np.ndarray, f: int, m: int, names) -> dict:
-    """Component and cosine wavenumber of the level ``ζ^{k+1}`` of the shape ``u``."""
+def _dominant_mode(u: np.ndarray, f: int, m: int, names, node_centred: bool = False) -> dict:
+    """Component and cosine wavenumber of the level ``ζ^{k+1}`` of the shape ``u``: the
+    modes ``cos(πq(i+½)/f)`` (``θ = πq/f``; the triangle's natural sides) or, where both sides
+    are free nodes (``node_centred``, rectangle cells with natural sides), ``cos(πqi/(f-1))``
+    (``θ = πq/(f-1)``, the Nyquist mode ``(-1)^i`` included)."""
     cur = np.asarray(u[f * m:]).reshape(f, m)
     energy = np.sum(cur**2, axis=0)
     comp = int(np.argmax(energy))
     total = float(np.sum(energy)) or 1.0
     x = cur[:, comp]
     i = np.arange(f)
-    basis = np.cos(np.pi * np.outer(np.arange(f), i + 0.5) / f)   # DCT-II rows
-    q = int(np.argmax(np.abs(basis @ x)))
+    width = f - 1 if node_centred else f
+    shift = 0.0 if node_centred else 0.5
+    basis = np.cos(np.pi * np.outer(np.arange(f), i + shift) / width)   # DCT-I / DCT-II rows
+    coef = np.abs(basis @ x)
+    if node_centred:    # the DCT-I: half weights at the ends, rows normalized
+        basis[:, [0, -1]] *= 0.5
+        coef = np.abs(basis @ x) / np.linalg.norm(basis, axis=1)
+    q = int(np.argmax(coef))
     return {"component": names[comp], "component_index": comp,
             "component_fraction": float(energy[comp] / total), "wavenumber_index": q,
-            "theta": float(np.pi * q / f)}
+            "theta": float(np.pi * q / width)}
 
 
 def _courant(problem: Problem) -> dict:
@@ -222,6 +231,7 @@ def predict(problem: Problem, threshold: float = DEFAULT_THRESHOLD,
     eig = np.linalg.eigvals(step.M)
     radius = float(np.max(np.abs(eig)))
     log_g, k, log_w, u = march_amplification(step.M, problem.steps)
-    mode = _dominant_mode(u, len(step.free), step.m, st.names)
+    mode = _dominant_mode(u, len(step.free), step.m, st.names,
+                          node_centred=len(step.free) == problem.transverse + 1)
     return Prediction(problem, problem.steps, rho_sym, theta, radius, float(log_g), int(k),
                       float(log_w), mode, _courant(problem), threshold)

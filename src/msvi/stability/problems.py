@@ -11,6 +11,10 @@ about which the scheme is linearized:
 
 ``sides`` are the conditions on the two sides the march does not cross (``a = 0, A`` for time
 stepping, ``j = 0, N`` for space stepping): ``"natural"`` or ``"prescribed"``.
+
+``quadrature`` is the discretization of the scalar models (:mod:`msvi.quadrature`): the
+paper's triangles (``"triangle"``, the default) or rectangle cells (``"trapezoidal"``,
+``"midpoint"``: the box scheme; docs/rectangle.md). The beam is analysed on triangles.
 """
 
 from __future__ import annotations
@@ -21,7 +25,8 @@ import math
 
 import numpy as np
 
-from ..grid import Grid
+from ..grid import Cell, Grid
+from ..quadrature import QUADRATURES, cell_of
 
 __all__ = ["Problem", "MODELS", "MATERIALS", "BUILTIN", "builtin", "from_beam_scenario"]
 
@@ -36,7 +41,8 @@ class Problem:
 
     ``c``: wave speed of the scalar models (sine-Gordon has ``c = 1``); ``mass``: the
     Klein-Gordon mass (``V = m² φ²/2``); ``material``: a name of :data:`MATERIALS`;
-    ``section``: the side of the square cross-section [m].
+    ``section``: the side of the square cross-section [m]; ``quadrature``: one of
+    :data:`msvi.quadrature.QUADRATURES` (scalar models).
     """
 
     model: str
@@ -54,6 +60,7 @@ class Problem:
     velocity: tuple = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     sides: tuple = ("natural", "natural")
     name: str = ""
+    quadrature: str = "triangle"
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -77,6 +84,12 @@ class Problem:
         if len(sides) != 2 or any(s not in ("natural", "prescribed") for s in sides):
             raise ValueError(f"sides must be two of 'natural', 'prescribed', got {self.sides!r}")
         object.__setattr__(self, "sides", sides)
+        if self.quadrature not in QUADRATURES:
+            raise ValueError(f"unknown quadrature {self.quadrature!r}; choose from "
+                             f"{', '.join(QUADRATURES)}")
+        if self.model == "beam" and self.quadrature != "triangle":
+            raise ValueError(f"the beam is analysed on triangles only, got "
+                             f"quadrature={self.quadrature!r}")
         object.__setattr__(self, "strain", tuple(float(x) for x in self.strain))
         object.__setattr__(self, "velocity", tuple(float(x) for x in self.velocity))
         object.__setattr__(self, "mass", float(self.mass))
@@ -87,6 +100,11 @@ class Problem:
     @property
     def grid(self) -> Grid:
         return Grid(N=self.N, A=self.A, dt=self.dt, ds=self.ds)
+
+    @property
+    def cell(self) -> Cell:
+        """The cell of the density: :data:`msvi.grid.TRIANGLE` or :data:`msvi.grid.RECTANGLE`."""
+        return cell_of(self.quadrature)
 
     @property
     def is_lie(self) -> bool:
@@ -106,7 +124,12 @@ class Problem:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The fields; ``quadrature`` only where it is not the default ``"triangle"`` (so the
+        specifications of maps written before it existed stay the same)."""
+        out = dataclasses.asdict(self)
+        if out["quadrature"] == "triangle":
+            del out["quadrature"]
+        return out
 
     @classmethod
     def from_dict(cls, data: dict) -> Problem:
@@ -122,7 +145,8 @@ class Problem:
 
     def lagrangian(self):
         """The density: a :class:`msvi.DiscreteLagrangian` or a :class:`msvi.lie.LieLagrangian`."""
-        return _lagrangian(self.model, self.c, self.mass, self.material, self.section)
+        return _lagrangian(self.model, self.c, self.mass, self.material, self.section,
+                           self.quadrature)
 
     def beam(self):
         if not self.is_lie:
@@ -144,15 +168,16 @@ def _beam(material: str, side: float):
 
 
 @functools.lru_cache(maxsize=None)
-def _lagrangian(model: str, c: float, mass: float, material: str, section: float):
+def _lagrangian(model: str, c: float, mass: float, material: str, section: float,
+                quadrature: str = "triangle"):
     from ..models import klein_gordon, sine_gordon, wave
 
     if model == "wave":
-        return wave(c)
+        return wave(c, quadrature)
     if model == "klein-gordon":
-        return klein_gordon(c=c, mass=mass)
+        return klein_gordon(c=c, mass=mass, quadrature=quadrature)
     if model == "sine-gordon":
-        return sine_gordon()
+        return sine_gordon(quadrature)
     return _beam(material, section).lagrangian
 
 
