@@ -2,6 +2,7 @@
 
     msvi stability predict SCENARIO [--json] [--dt .. --ds .. --N .. --A .. --direction ..]
     msvi stability predict --model wave --dt 0.05 --ds 0.05 --N 100 --A 40 --direction time
+    msvi stability predict --model wave --cell midpoint --dt 0.2 --ds 0.05 --N 40 --A 16
     msvi stability map --model wave --dt-range 0.036 0.066 15 --ds-range 0.04 0.06 14 \\
         --param direction --values time,space --out msvi-output/stability/wave
 
@@ -20,6 +21,7 @@ import click
 import numpy as np
 
 from .predict import DEFAULT_THRESHOLD, predict
+from ..quadrature import QUADRATURES
 from .problems import BUILTIN, MATERIALS, MODELS, Problem, builtin
 
 __all__ = ["stability", "CONFIG_LOADER", "problem_from"]
@@ -28,7 +30,8 @@ __all__ = ["stability", "CONFIG_LOADER", "problem_from"]
 #: scenario names and explicit options are accepted
 CONFIG_LOADER: Callable[[str], Problem] | None = None
 
-_OVERRIDES = ("model", "direction", "dt", "ds", "N", "A", "c", "material", "state")
+_OVERRIDES = ("model", "direction", "dt", "ds", "N", "A", "c", "material", "state",
+              "quadrature")
 
 
 def problem_from(target: str | None, **options) -> Problem:
@@ -66,6 +69,9 @@ def _problem_options(f):
         click.option("--material", type=click.Choice(MATERIALS), default=None),
         click.option("--state", type=float, default=None, help="constant reference state"),
         click.option("--sides", default=None, help="e.g. natural,prescribed"),
+        click.option("--cell", "--quadrature", "quadrature", type=click.Choice(QUADRATURES),
+                     default=None, help="cells of the scalar models: the paper's triangles "
+                     "(default) or rectangles by the trapezoidal or midpoint (box) rule"),
     ]
     for o in reversed(opts):
         f = o(f)
@@ -96,7 +102,8 @@ def predict_command(target, threshold, as_json, **options) -> None:
         click.echo(json.dumps(d, indent=2, default=_json))
         return
     p = problem
-    click.echo(f"{p.name or p.model}: {p.model}, {p.direction} stepping, dt = {p.dt:g}, "
+    cells = "" if p.quadrature == "triangle" else f" ({p.quadrature} rectangle cells)"
+    click.echo(f"{p.name or p.model}: {p.model}{cells}, {p.direction} stepping, dt = {p.dt:g}, "
                f"ds = {p.ds:g}, N = {p.N}, A = {p.A}, sides {p.sides[0]}/{p.sides[1]}")
     click.echo("courant numbers c dt/ds: " + ", ".join(f"{k} {v:.4g}"
                                                         for k, v in d["courant"].items()))
