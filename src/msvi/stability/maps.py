@@ -6,6 +6,10 @@
 * :func:`beam_map`: the seed's beam (``L = 0.8`` m, 1 cm square section, natural conditions at
   ``j = 0, N``, ``N = 24`` time intervals), space stepping, steel and rubber, ``Δt`` from 1 ms
   to 3 s, ``Δs`` from 5 mm to 8 cm (``A = L/Δs``); 216 cells.
+* :func:`rectangle_map`: wave equation, ``c = 1``, ``N = A = 40``, natural sides, on rectangle
+  cells (the trapezoidal rule and the midpoint rule, i.e. the box scheme), one map per
+  marching direction (``"box-time"``, ``"box-space"``), ``c Δt/Δs`` from 0.21 to 5; 90 cells
+  each.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import numpy as np
 from .problems import Problem
 from .sweep import MapSpec
 
-__all__ = ["wave_map", "sine_gordon_map", "beam_map", "MAPS"]
+__all__ = ["wave_map", "sine_gordon_map", "beam_map", "rectangle_map", "MAPS"]
 
 
 def wave_map() -> MapSpec:
@@ -37,4 +41,12 @@ def beam_map() -> MapSpec:
                    param="material", values=("steel", "rubber"), length=0.8, name="beam")
 
 
-MAPS = {"wave": wave_map, "sine-gordon": sine_gordon_map, "beam": beam_map}
+def rectangle_map(direction: str = "time") -> MapSpec:
+    base = Problem("wave", direction, dt=0.05, ds=0.05, N=40, A=40, c=1.0)
+    return MapSpec(base, tuple(np.geomspace(0.0125, 0.2, 9)), tuple(np.geomspace(0.04, 0.06, 5)),
+                   param="quadrature", values=("trapezoidal", "midpoint"),
+                   name=f"box-{direction}")
+
+
+MAPS = {"wave": wave_map, "sine-gordon": sine_gordon_map, "beam": beam_map,
+        "box-time": lambda: rectangle_map("time"), "box-space": lambda: rectangle_map("space")}
