@@ -136,6 +136,21 @@ def test_the_box_march_grows_the_checkerboard_linearly(direction):
     assert np.max(np.abs(phi - eps * j * (-1.0) ** j * chk)) < 1e-12 * p.steps
 
 
+def test_box_growth_is_linear_with_natural_sides_and_bounded_with_prescribed_ones():
+    """Over the whole march the defective roots z = ±1 (θ = 0, π, both modes of the finite grid
+    with natural sides) make G grow like the number of steps: from 39 to 399 steps G gains
+    log10(399/39) = 1.01 decades (to 0.05). With prescribed sides neither mode exists and G
+    stays put (to 0.05 decades); the spectral radius is 1 in both cases, r = 4."""
+    gain = {}
+    for sides in (("natural", "natural"), ("prescribed", "prescribed")):
+        g = [predict(Problem("wave", "time", 0.2, 0.05, N=N, A=16, sides=sides,
+                             quadrature="midpoint")) for N in (40, 400)]
+        assert all(abs(x.radius - 1) < 1e-6 for x in g)
+        gain[sides[0]] = g[1].log10_amplification - g[0].log10_amplification
+    assert abs(gain["natural"] - np.log10(399 / 39)) < 0.05
+    assert abs(gain["prescribed"]) < 0.05
+
+
 def test_klein_gordon_box_time_stable_space_evanescent():
     """φ_tt - c²φ_ss + m²φ = 0, midpoint rule. Time stepping: b = r²S + (mΔt)²C/4 >= 0, so
     |z| = 1 for every step. Space stepping: b = ρ²S - (mΔs/c)²C/4 with ρ = Δs/(cΔt); the
