@@ -5,6 +5,8 @@ checkerboard grows linearly), the trapezoidal rule keeps the leapfrog's boundari
 ``cΔt = Δs`` with no finite-grid margin; predictions against the library's rectangle marches."""
 
 import json
+import os
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -19,9 +21,11 @@ from msvi.solvers.space_stepping import space_stepping
 from msvi.solvers.time_stepping import time_stepping
 from msvi.stability.cli import stability
 from msvi.stability.linear import one_step_matrix, scalar_stencil, symbol
+from msvi.stability.maps import rectangle_map
 from msvi.stability.observe import observe
 from msvi.stability.predict import predict, stencil_of as predict_stencil
 from msvi.stability.problems import Problem
+from msvi.stability.sweep import sweep
 
 THETAS = np.linspace(0.0, np.pi, 41)
 COURANT = (0.05, 0.5, 1.0, 1.7, 4.0, 25.0)
@@ -283,3 +287,23 @@ def test_bad_cells_name_the_value():
         Problem("wave", "time", dt=0.1, ds=0.1, N=4, A=4, quadrature="box")
     with pytest.raises(ValueError, match="midpoint"):
         Problem("beam", "space", dt=0.04, ds=0.02, N=4, A=4, quadrature="midpoint")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", ["time", "space"])
+def test_rectangle_maps(direction, tmp_path):
+    """The maps of docs/stability.md (N = A = 40, cΔt/Δs from 0.21 to 5): every verdict
+    agrees; the midpoint rule is stable in every cell, the trapezoidal rule exactly on the side
+    of cΔt = Δs that its Courant condition says (no cell lies on the line).
+    ``MSVI_STABILITY_DIR=folder`` reuses the cells of a previous sweep."""
+    spec = rectangle_map(direction)
+    root = os.environ.get("MSVI_STABILITY_DIR")
+    folder = Path(root) / spec.name if root else tmp_path / spec.name
+    ds = sweep(spec, folder, n_workers=2, resume=True, progress=False).dataset
+    assert ds.attrs["cells_done"] == ds.attrs["cells"] == 90 and ds.attrs["agreement"] == 1.0
+    r = np.asarray(ds["dt"])[:, None] / np.asarray(ds["ds"])[None, :]
+    values = list(ds["param"].values)
+    trap = np.asarray(ds["predicted_unstable"][values.index("trapezoidal")]) == 1
+    mid = np.asarray(ds["predicted_unstable"][values.index("midpoint")]) == 1
+    assert not mid.any()
+    assert np.array_equal(trap, r > 1 if direction == "time" else r < 1)

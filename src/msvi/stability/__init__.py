@@ -1,4 +1,5 @@
-"""Linear stability of the triangle scheme's time and space marches, and its maps.
+"""Linear stability of the time and space marches on the paper's triangles and on rectangle
+cells (trapezoidal and midpoint rules, ``Problem.quadrature``), and its maps.
 
 See docs/stability.md for the derivation; :func:`predict` gives the per-step spectral radius
 and the amplification over the whole march of a :class:`Problem`, :func:`observe` measures the
