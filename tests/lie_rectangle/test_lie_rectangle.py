@@ -220,10 +220,19 @@ def test_bad_input_and_failure():
     with pytest.raises(ValueError, match=r"g0 must have shape \(5, 3, 3\)"):
         lie_time_stepping(lag, grid, np.zeros((4, 3, 3)), np.zeros((5, 3, 3)))
     g0 = np.broadcast_to(np.eye(3), (5, 3, 3))
-    with pytest.raises(ValueError, match="resume is not available"):
+    with pytest.raises(ValueError, match="resume: got a value of type object; a trapezoidal "
+                                         "rectangle march resumes from the RectangleMarchState"):
         lie_time_stepping(lag, grid, g0, g0, resume=object())
-    # a level solve that cannot converge in one iteration names the node and keeps levels
+    # resume from the state after the first chunk: the same march, bit for bit
     g0, g1 = chain_start(Grid(N=6, A=4, dt=0.1, ds=0.1))
+    states = []
+    full = lie_time_stepping(lag, grid, g0, g1, chunk=2, on_chunk=states.append)
+    assert [s.level for s in states] == [3, 5, 6]
+    resumed = lie_time_stepping(lag, grid, g0, g1, chunk=2, resume=states[0])
+    np.testing.assert_array_equal(resumed.phi, full.phi)
+    np.testing.assert_array_equal(resumed.info["xi"], full.info["xi"])
+    np.testing.assert_array_equal(resumed.residual, full.residual)
+    # a level solve that cannot converge in one iteration names the node and keeps levels
     with pytest.raises(NewtonError) as info:
         lie_time_stepping(lag, grid, g0, g1, max_iter=1)
     j, a = info.value.node

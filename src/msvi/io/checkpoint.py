@@ -3,7 +3,9 @@
 The file holds the march state (every level computed so far and the march's carried
 momentum) and the TOML text of the configuration that produced it, so that a resumed run
 can refuse a checkpoint of another configuration. It is written atomically (a crash leaves
-the previous checkpoint intact) and read back without pickles.
+the previous checkpoint intact) and read back without pickles. The state of a rectangle
+march (:class:`~msvi.lie.rectangle_marching.RectangleMarchState`) is marked by its array
+``cell = "rectangle"`` and read back as one, with its quadrature.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..lie.marching import MarchState
+from ..lie.rectangle_marching import RectangleMarchState
 from .atomic import atomic_path
 
 __all__ = ["write_checkpoint", "read_checkpoint"]
@@ -31,7 +34,9 @@ def write_checkpoint(path: str | os.PathLike, state: MarchState, config_toml: st
 
 
 def read_checkpoint(path: str | os.PathLike) -> tuple[MarchState, str]:
-    """``(state, config_toml)`` of a checkpoint written by :func:`write_checkpoint`."""
+    """``(state, config_toml)`` of a checkpoint written by :func:`write_checkpoint`: a
+    :class:`RectangleMarchState` when the file holds ``cell = "rectangle"``, else a
+    :class:`MarchState`."""
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as data:
@@ -40,4 +45,9 @@ def read_checkpoint(path: str | os.PathLike) -> tuple[MarchState, str]:
         raise ValueError(f"cannot read the checkpoint {path}: {exc}") from None
     if "config_toml" not in arrays:
         raise ValueError(f"{path} is not an msvi checkpoint (no configuration inside)")
-    return MarchState.from_arrays(arrays), str(arrays["config_toml"])
+    kind = RectangleMarchState if "cell" in arrays else MarchState
+    try:
+        state = kind.from_arrays(arrays)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    return state, str(arrays["config_toml"])

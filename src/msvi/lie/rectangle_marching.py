@@ -56,13 +56,15 @@ from ..solvers.boundary import Natural, as_condition
 from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
 from .marching import (
+    MarchState,
     _orthonormalize,
     _side_values,
     check_march_data,
 )
 from .rectangle import LieRectangleLagrangian
 
-__all__ = ["rectangle_time_stepping", "rectangle_space_stepping", "rectangle_time_evolution"]
+__all__ = ["rectangle_time_stepping", "rectangle_space_stepping", "rectangle_time_evolution",
+           "RectangleMarchState"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,6 +88,91 @@ class _State(NamedTuple):
     xi_prev: jax.Array      # (A+1, dim)   ξ^{j-1}
     known: jax.Array        # (A+1, dim)   T^{10}(□_a^{j-1}) + T^{11}(□_{a-1}^{j-1})
     known_scale: jax.Array  # (A+1, dim)   the magnitudes of those terms
+
+
+_CARRIED = ("g_cur", "xi_prev", "known", "known_scale")   # the fields of _State, saved as
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RectangleMarchState(MarchState):
+    """Where a rectangle march stands after a chunk of steps: a
+    :class:`~msvi.lie.marching.MarchState` (``level``, ``g``, ``residual``, ``iterations``,
+    ``arrays()`` / ``from_arrays()``, as for the triangle) with the rectangle's own data.
+
+    ``xi``: ``(level, A+1, dim)``, the velocities of every time edge solved for; ``carried``:
+    ``(g^level, ξ^{level-1}, K, |K|)`` with ``K_a = T^{10}(□_a^{level-1}) +
+    T^{11}(□_{a-1}^{level-1})`` the partials of the last strip that enter the rows of level
+    ``level`` (computed once, at the velocities solved for: that is what makes the momentum
+    balance telescope) and ``|K|`` the magnitudes of their terms; ``quadrature``:
+    ``"trapezoidal"`` or ``"midpoint"``; ``direction``: ``"time"`` or ``"space"`` (a space
+    march's state is that of the transposed march: ``level`` is the slice ``a`` reached, ``g``
+    is indexed ``[a, j]``). ``resume=state`` continues the march with the very operations an
+    uninterrupted run performs, so it ends bit for bit where that run ends.
+    """
+
+    quadrature: str = "trapezoidal"
+    direction: str = "time"
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Named arrays (``numpy.savez``), with ``cell = "rectangle"``; inverse of
+        :meth:`from_arrays`."""
+        return {"level": np.asarray(self.level), "g": self.g, "xi": self.xi,
+                "residual": self.residual, "iterations": self.iterations,
+                "cell": np.asarray("rectangle"), "quadrature": np.asarray(self.quadrature),
+                "direction": np.asarray(self.direction),
+                **{k: v for k, v in zip(_CARRIED, self.carried, strict=True)}}
+
+    @classmethod
+    def from_arrays(cls, arrays) -> RectangleMarchState:
+        try:
+            if str(arrays["cell"]) != "rectangle":
+                raise ValueError(f"not a rectangle march state: cell = {str(arrays['cell'])!r}")
+            return cls(int(arrays["level"]), np.asarray(arrays["g"]), np.asarray(arrays["xi"]),
+                       np.asarray(arrays["residual"]), np.asarray(arrays["iterations"]),
+                       tuple(np.asarray(arrays[k]) for k in _CARRIED),
+                       str(arrays["quadrature"]), str(arrays["direction"]))
+        except KeyError as exc:
+            raise ValueError(f"not a rectangle march state: the array {exc.args[0]!r} is "
+                             f"missing") from None
+
+
+def _check_resume(state, lag: LieRectangleLagrangian, grid: Grid, direction: str, g0, g1):
+    """``state`` must be a :class:`RectangleMarchState` of this march: same quadrature and
+    direction, shapes of this grid, a level in ``1..N-1`` and the given first two levels."""
+    quadrature = lag.quadrature
+    if not isinstance(state, RectangleMarchState):
+        what = ("the state of a triangle march" if isinstance(state, MarchState)
+                else f"a value of type {type(state).__name__}")
+        raise ValueError(f"resume: got {what}; a {quadrature} rectangle march resumes from the "
+                         f"RectangleMarchState its on_chunk received")
+    if state.quadrature != quadrature:
+        raise ValueError(f"resume: the state is of a {state.quadrature!r} rectangle march, "
+                         f"this march uses quadrature {quadrature!r}")
+    if state.direction != direction:
+        raise ValueError(f"resume: the state is of a {state.direction} march, this is a "
+                         f"{direction} march")
+    N, A, n, d, level = grid.N, grid.A, lag.matrix_size, lag.dim, state.level
+    if not 1 <= level < N:
+        raise ValueError(f"resume: the state is at level {level}, outside 1..N-1 = 1..{N - 1}")
+    want = {"g": (level + 1, A + 1, n, n), "xi": (level, A + 1, d), "residual": (level - 1,),
+            "iterations": (level - 1,)}
+    for key, shape in want.items():
+        if getattr(state, key).shape != shape:
+            raise ValueError(f"resume: {key} has shape {getattr(state, key).shape}, expected "
+                             f"{shape} for level {level} on this grid")
+    if len(state.carried) != len(_CARRIED):
+        raise ValueError(f"resume: carried has {len(state.carried)} arrays, expected "
+                         f"{len(_CARRIED)} {_CARRIED}")
+    shapes = [(A + 1, n, n), (A + 1, d), (A + 1, d), (A + 1, d)]
+    for name, x, shape in zip(_CARRIED, state.carried, shapes, strict=True):
+        if np.shape(x) != shape:
+            raise ValueError(f"resume: {name} has shape {np.shape(x)}, expected {shape}")
+    for name, x in (("g", state.g), ("xi", state.xi), *zip(_CARRIED, state.carried)):
+        if not np.isfinite(x).all():
+            index = tuple(int(i) for i in np.argwhere(~np.isfinite(x))[0])
+            raise ValueError(f"resume: {name} has a non-finite value at index {index}")
+    if not (np.array_equal(state.g[0], g0) and np.array_equal(state.g[1], g1)):
+        raise ValueError("resume: the state's first two levels differ from g0, g1")
 
 
 def _strains(lag, g, ds):
@@ -230,9 +317,12 @@ def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
 
 
 def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
-           node_of, level_name, on_chunk=None):
+           node_of, level_name, on_chunk=None, resume: RectangleMarchState | None = None,
+           direction: str = "time"):
     n = lag.matrix_size
     g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
+    if resume is not None:
+        _check_resume(resume, lag, grid, direction, g0, g1)
     plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
                  int(max_iter))
     lv = jnp.asarray(_side_values(lag, grid, left, "first"))
@@ -245,7 +335,14 @@ def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, m
     state = _initial_state(plan, jnp.asarray(g0), jnp.asarray(g1))
     rates[0] = np.asarray(state.xi_prev)
     chunk = max(1, min(int(chunk), N - 1))
-    for start in range(1, N, chunk):
+    first = 1
+    if resume is not None:
+        level = resume.level
+        g[: level + 1], rates[:level] = resume.g, resume.xi
+        residual[: level - 1], iterations[: level - 1] = resume.residual, resume.iterations
+        state = _State(*(jnp.asarray(x, dtype=jnp.float64) for x in resume.carried))
+        first = level
+    for start in range(first, N, chunk):
         state, out = _run_chunk(plan, state, jnp.arange(start, start + chunk), lv, rv)
         count = min(chunk, N - start)
         nxt, xi, ok, rel, its = (np.asarray(x[:count]) for x in out)
@@ -263,7 +360,15 @@ def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, m
                                 g[: j + 1].copy())
         if on_chunk is not None:
             level = start + count
-            on_chunk({"level": level, "g": g[: level + 1], "xi": rates[:level]})
+            carried = state
+            if count < chunk:   # the last chunk: the scan ran past N; the state of level N
+                carried = _initial_state(plan, jnp.asarray(g[level - 1]),
+                                         jnp.asarray(g[level]))._replace(
+                                             xi_prev=jnp.asarray(rates[level - 1]))
+            on_chunk(RectangleMarchState(level, g[: level + 1], rates[:level],
+                                         residual[: level - 1], iterations[: level - 1],
+                                         tuple(np.asarray(x) for x in carried), lag.quadrature,
+                                         direction))
         if count < chunk:
             break
     return g, residual, iterations, rates
@@ -271,33 +376,43 @@ def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, m
 
 def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,
                             left="natural", right="natural", rtol: float = 1e-12,
-                            max_iter: int = 25, chunk: int = 256, on_chunk=None) -> Solution:
+                            max_iter: int = 25, chunk: int = 256, on_chunk=None,
+                            resume: RectangleMarchState | None = None) -> Solution:
     """March the rectangle DCEL in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` (zero traction of the rectangle) or prescribed group
     elements (constant, ``(N+1, n, n)``, or a function of ``t``). ``info["xi"]``: the
     velocities ``(N, A+1, dim)`` on every time edge, exactly those of
-    ``g^{j+1} = g^j τ(Δt ξ^j)`` (pass them to the diagnostics). ``on_chunk(progress)`` is
-    called after every ``chunk`` steps with ``{"level", "g", "xi"}``."""
+    ``g^{j+1} = g^j τ(Δt ξ^j)`` (pass them to the diagnostics). ``on_chunk(state)`` is
+    called after every ``chunk`` steps with a :class:`RectangleMarchState` (progress reports,
+    checkpoints); ``resume=state`` continues the march from such a state (same lagrangian,
+    grid, data, sides and ``chunk``) and ends bit for bit where the uninterrupted march ends.
+    A state of another quadrature, direction or grid, or with other first levels, is refused
+    with a ``ValueError``."""
     g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                              as_condition(right, "a=A"), rtol, max_iter, chunk,
-                             node_of=lambda j, a: (j, a), level_name="level", on_chunk=on_chunk)
+                             node_of=lambda j, a: (j, a), level_name="level", on_chunk=on_chunk,
+                             resume=resume, direction="time")
     return Solution(g, grid, f"lie time stepping ({lagrangian.quadrature} rectangles)", res, its,
                     info={"xi": xi})
 
 
 def rectangle_space_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,
                              initial="natural", final="natural", rtol: float = 1e-12,
-                             max_iter: int = 25, chunk: int = 256, on_chunk=None) -> Solution:
+                             max_iter: int = 25, chunk: int = 256, on_chunk=None,
+                             resume: RectangleMarchState | None = None) -> Solution:
     """March the rectangle DCEL in space from the slices ``g[:, 0], g[:, 1]`` (each
     ``(N+1, n, n)``); ``initial``, ``final``: ``"natural"`` (zero momentum at ``j = 0, N``) or
     prescribed elements over ``a``. ``info["eta"]``: the strains ``(N+1, A, dim)`` on every
-    space edge."""
+    space edge. ``on_chunk``, ``resume``: as for :func:`rectangle_time_stepping`, with the
+    :class:`RectangleMarchState` of the transposed march (``direction = "space"``, ``level``
+    the slice reached)."""
     try:
         g, res, its, eta = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
                                   as_condition(initial, "j=0"), as_condition(final, "j=N"),
                                   rtol, max_iter, chunk, node_of=lambda a, j: (j, a),
-                                  level_name="slice", on_chunk=on_chunk)
+                                  level_name="slice", on_chunk=on_chunk, resume=resume,
+                                  direction="space")
     except NewtonError as err:
         raise NewtonError(str(err), node=err.node, residual=err.residual,
                           iterations=err.iterations, phi=np.swapaxes(err.phi, 0, 1)) from None
