@@ -165,7 +165,9 @@ class OutputTable(_Table):
 
 
 class BeamConfig(_Table):
-    """A geometrically exact beam in SE(3) (Sec. 5)."""
+    """A geometrically exact beam in SE(3) (Sec. 5). ``quadrature``: the cells of the
+    discrete density, the paper's triangles or rectangles with the trapezoidal or the
+    midpoint rule (:mod:`msvi.lie.rectangle`)."""
 
     model: Literal["beam"]
     name: str = "beam"
@@ -174,6 +176,7 @@ class BeamConfig(_Table):
     section: Section
     gravity: Vector3 = [0.0, 0.0, 0.0]
     retraction: Literal["cayley", "exponential"] = "cayley"
+    quadrature: Literal["triangle", "trapezoidal", "midpoint"] = "triangle"
     grid: GridTable
     march: MarchTable = MarchTable()
     initial: BeamInitial

@@ -66,16 +66,20 @@ def _partial(solution_grid, g, direction: str, method: str, info: dict):
 
 
 def _beam_figures(beam, solution) -> dict:
-    from .grid import TRIANGLE
+    from .grid import RECTANGLE, TRIANGLE
     from .lie import lie_momentum_maps
+    from .lie.rectangle import rectangle_momentum_maps
     from .models.beam import momentum_maps, space_energy, strain_range, time_energy
     from .structure.momentum import rectangle_sum
 
     grid, g = solution.grid, solution.phi
     xi, eta = solution.info.get("xi"), solution.info.get("eta")
     JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=xi, eta=eta)
-    value, scale = rectangle_sum(lie_momentum_maps(beam.lagrangian, grid, g, xi=xi, eta=eta),
-                                 TRIANGLE, grid)
+    if beam.quadrature == "triangle":
+        cell, maps = TRIANGLE, lie_momentum_maps
+    else:   # rectangle cells: the momentum maps of msvi.lie.rectangle, (3.15) on rectangles
+        cell, maps = RECTANGLE, rectangle_momentum_maps
+    value, scale = rectangle_sum(maps(beam.lagrangian, grid, g, xi=xi, eta=eta), cell, grid)
     space = solution.method.startswith("lie space")
     J, Js, E = ((JN, sn, space_energy(beam, grid, g)) if space
                 else (JL, sl, time_energy(beam, grid, g)))
@@ -152,7 +156,7 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
     summary = {"scenario": config.name, "description": config.description, "model": "beam",
                "msvi_version": _version(), "direction": scenario.direction, "status": "ok",
                "material": scenario.beam.material.name, "section": scenario.beam.section.name,
-               "N": grid.N, "A": grid.A, "dt": grid.dt, "ds": grid.ds}
+               "quadrature": scenario.beam.quadrature, "N": grid.N, "A": grid.A, "dt": grid.dt, "ds": grid.ds}
     if start_level > 1:
         summary["resumed_from_level"] = start_level
     clock = time.perf_counter()

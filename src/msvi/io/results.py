@@ -18,6 +18,9 @@ frame      3       ``d1, d2, d3``: the columns of the rotation, the section fram
 twist      6       ``omega1, omega2, omega3, v1, v2, v3``: se(3) coordinates, angular first
 step       N-1     ``step`` = the index ``j`` (time march) or ``a`` (space march) of the DCEL
                    level (slice) a march step solves; ``iteration`` for a global solve
+edge       2       rectangle cells only: which of a cell's two parallel edges a momentum
+                   belongs to (``μ``: the time edges at ``s_a``, ``s_{a+1}``; ``λ``: the space
+                   edges at ``t_j``, ``t_{j+1}``)
 ========== ======= ==========================================================================
 
 ``docs/outputs.md`` lists every variable with its dimensions and units. NetCDF attributes
@@ -217,8 +220,19 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
       their round-off);
     * ``newton_residual``, ``newton_iterations`` per march step.
 
-    Attributes: ``msvi_kind = "beam"``, ``msvi_version``, ``method``, ``direction``, the grid
-    (``grid_N`` ...), ``beam`` (JSON: material, section, gravity) and ``config`` (JSON).
+    A beam on rectangle cells (``beam.quadrature`` ``"trapezoidal"`` or ``"midpoint"``,
+    :mod:`msvi.lie.rectangle`) has the same variables on the same dimensions, except: ``xi``
+    is taken from ``info["xi"]`` ``(N, A+1, 6)`` on every time edge (the last node included),
+    ``eta`` from ``info["eta"]`` ``(N+1, A, 6)`` on every space edge (the last level
+    included); ``mu`` and ``lam`` are (cell_time, segment, edge, twist), the momenta of the two
+    time edges ``μ_0, μ_1`` and of the two space edges ``λ_0, λ_1`` of each rectangle
+    (:func:`msvi.lie.rectangle.rectangle_cell_terms`); ``E_L``, ``E_N``, ``J_L``, ``J_N``
+    are those of the strips of cells (:mod:`msvi.models.beam.diagnostics`).
+
+    Attributes: ``msvi_kind = "beam"``, ``msvi_version``, ``method``, ``direction``,
+    ``quadrature`` (``"triangle"``, ``"trapezoidal"`` or ``"midpoint"``), ``cell``
+    (``"triangle"`` or ``"rectangle"``), the grid (``grid_N`` ...), ``beam`` (JSON: material,
+    section, gravity) and ``config`` (JSON).
     """
     from ..lie.equations import cell_terms, strains, velocities
     from ..models.beam.diagnostics import momentum_maps, space_energy, time_energy
@@ -235,18 +249,40 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
     config_text = _config_json(config)
     lag = beam.lagrangian
     direction = march_direction(solution.method)
+    quadrature = getattr(beam, "quadrature", "triangle")
+    rectangle = quadrature != "triangle"
 
-    xi = np.array(velocities(lag, grid, g))  # (N, A+1, 6)
-    if "xi" in solution.info:
-        xi[:, :A] = _check_rates(solution.info["xi"], (N, A, 6), "xi")
-    eta = np.array(strains(lag, grid, g))  # (N+1, A, 6)
-    if "eta" in solution.info:
-        eta[:N] = _check_rates(solution.info["eta"], (N, A, 6), "eta")
-    cell_xi, cell_eta = xi[:, :A], eta[:N]
-    _, mu, lam, _, _ = cell_terms(lag, grid, g, cell_xi, cell_eta)
+    if rectangle:
+        from ..lie.rectangle import rectangle_cell_terms, rectangle_velocities
+        from ..lie.rectangle import _strains as rectangle_strains
+
+        if "xi" in solution.info:
+            xi = _check_rates(solution.info["xi"], (N, A + 1, 6), "xi")
+        else:
+            xi = np.array(rectangle_velocities(lag, grid, g))
+        if "eta" in solution.info:
+            eta = _check_rates(solution.info["eta"], (N + 1, A, 6), "eta")
+        else:
+            eta = np.array(rectangle_strains(lag, grid, g))
+        _, _, mu, lam = rectangle_cell_terms(lag, grid, g, xi, eta)   # (N, A, 2, 6) each
+        JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=xi, eta=eta)[:4]
+        momentum_dims = ("cell_time", "segment", "edge", "twist")
+        edge_of = " of the rectangle's time edge (edge 0: s_a, 1: s_a+1)"
+        space_edge_of = " of the rectangle's space edge (edge 0: t_j, 1: t_j+1)"
+    else:
+        xi = np.array(velocities(lag, grid, g))  # (N, A+1, 6)
+        if "xi" in solution.info:
+            xi[:, :A] = _check_rates(solution.info["xi"], (N, A, 6), "xi")
+        eta = np.array(strains(lag, grid, g))  # (N+1, A, 6)
+        if "eta" in solution.info:
+            eta[:N] = _check_rates(solution.info["eta"], (N, A, 6), "eta")
+        cell_xi, cell_eta = xi[:, :A], eta[:N]
+        _, mu, lam, _, _ = cell_terms(lag, grid, g, cell_xi, cell_eta)
+        JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=cell_xi, eta=cell_eta)[:4]
+        momentum_dims = ("cell_time", "segment", "twist")
+        edge_of = space_edge_of = " of the triangle"
     E_L = time_energy(beam, grid, g)
     E_N = space_energy(beam, grid, g)
-    JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=cell_xi, eta=cell_eta)[:4]
 
     times, positions = grid.times, grid.positions
     coords = {
@@ -264,6 +300,11 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
                   {"long_name": "se(3) coordinate, angular first: (ω, v) for velocities, "
                                 "(Ω, Γ) for strains"}),
     }
+    if rectangle:
+        coords["edge"] = ("edge", np.arange(2),
+                          {"long_name": "which of the rectangle's two parallel edges: mu of the "
+                                        "time edges at s_a (0), s_a+1 (1); lam of the space "
+                                        "edges at t_j (0), t_j+1 (1)"})
     step_coords, step_data = _step_variables(solution, direction)
     coords.update(step_coords)
 
@@ -278,12 +319,12 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
         "eta": (("time", "segment", "twist"), eta,
                 {**_twist_units("1/m", "1"),
                  "long_name": "strain η_a^j = τ^-1(g_a^j^-1 g_a+1^j)/Δs (4.2): (Ω, Γ)"}),
-        "mu": (("cell_time", "segment", "twist"), np.asarray(mu),
+        "mu": (momentum_dims, np.asarray(mu),
                {**_twist_units("kg m2", "kg m"),
-                "long_name": "time momentum μ_a^j = dτ^-1(Δt ξ)^T D_ξ l_d of the triangle"}),
-        "lam": (("cell_time", "segment", "twist"), np.asarray(lam),
+                "long_name": "time momentum μ_a^j = dτ^-1(Δt ξ)^T D_ξ l_d" + edge_of}),
+        "lam": (momentum_dims, np.asarray(lam),
                 {**_twist_units("N m2 s", "N m s"),
-                 "long_name": "space momentum λ_a^j = dτ^-1(Δs η)^T D_η l_d of the triangle"}),
+                 "long_name": "space momentum λ_a^j = dτ^-1(Δs η)^T D_η l_d" + space_edge_of}),
         "E_L": (("cell_time",), np.asarray(E_L),
                 {"units": "J", "long_name": "energy of the time evolution E_L (5.4)"}),
         "E_N": (("segment",), np.asarray(E_N),
@@ -310,6 +351,8 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
         "msvi_version": _version(),
         "method": str(solution.method),
         "direction": direction,
+        "quadrature": str(quadrature),
+        "cell": "rectangle" if rectangle else "triangle",
         **_grid_attrs(grid),
         "beam": _beam_json(beam),
         "config": config_text,

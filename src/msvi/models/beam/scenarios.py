@@ -120,6 +120,28 @@ def _initial(spec: dict, retraction) -> Callable[[Grid], tuple]:
     raise ValueError(f"initial.kind must be seed-end-motion or shape, got {kind!r}")
 
 
+#: Beams built so far, by their constants (see :func:`_beam`); the oldest are dropped first.
+_BEAMS: dict[tuple, Beam] = {}
+_BEAMS_KEPT = 32
+
+
+def _beam(material: Material, section: CrossSection, gravity: tuple, retraction: str,
+          quadrature: str) -> Beam:
+    """One :class:`Beam` per set of constants: scenarios built from equal specifications share
+    it, and with it the compiled marches and diagnostics (their ``jit`` caches key on the
+    density's identity), so that a run resumed, or repeated, in the same process does not
+    compile again. A ``Beam`` is immutable, so sharing it changes no result."""
+    key = (material, section, gravity, retraction, quadrature)
+    beam = _BEAMS.pop(key, None)
+    if beam is None:
+        beam = Beam(material, section, gravity=gravity, retraction=RETRACTIONS[retraction],
+                    quadrature=quadrature)
+    _BEAMS[key] = beam                      # the most recent last
+    while len(_BEAMS) > _BEAMS_KEPT:
+        del _BEAMS[next(iter(_BEAMS))]
+    return beam
+
+
 def _side(name: str):
     if name == "natural":
         return "natural"
@@ -139,13 +161,16 @@ def build(spec: dict) -> BeamScenario:
     spec = copy.deepcopy(spec)
     material = _material(spec["material"])
     section = _section(spec["section"], material.nu)
-    retraction = RETRACTIONS[spec.get("retraction", "cayley")]
+    name = spec.get("retraction", "cayley")
+    if name not in RETRACTIONS:
+        raise ValueError(f"retraction must be one of {', '.join(RETRACTIONS)}, got {name!r}")
+    retraction = RETRACTIONS[name]
     quadrature = spec.get("quadrature", "triangle")
     if quadrature not in QUADRATURES:
         raise ValueError(f"quadrature must be one of {', '.join(QUADRATURES)}, got "
                          f"{quadrature!r}")
-    beam = Beam(material, section, gravity=tuple(spec.get("gravity", (0.0, 0.0, 0.0))),
-                retraction=retraction, quadrature=quadrature)
+    gravity = tuple(float(x) for x in spec.get("gravity", (0.0, 0.0, 0.0)))
+    beam = _beam(material, section, gravity, name, quadrature)
     grid = Grid(**spec["grid"])
     march = dict(spec.get("march", {}))
     direction = march.pop("direction", "time")
