@@ -31,9 +31,8 @@ from msvi.models.beam.scenarios import SPECS, build
 from msvi.models.beam.vibration import convergence_study, default_time_step
 
 CELLS = ("triangle", "trapezoidal", "midpoint")
-#: the midpoint level's residual stagnates near 1.5e-12 at 160 elements (the conditioning of
-#: its checkerboard mode, docs/rectangle_lie.md), so it is timed at rtol = 1e-11
-RTOL = {"triangle": 1e-12, "trapezoidal": 1e-12, "midpoint": 1e-11}
+#: every cell at the default rtol
+RTOL = {"triangle": 1e-12, "trapezoidal": 1e-12, "midpoint": 1e-12}
 
 
 def per_step(run, steps, repeat):

@@ -18,8 +18,10 @@ correction of ``g^j`` is needed). On a prescribed side the row is replaced by
 ``ξ_a = τ^{-1}((g_a^j)^{-1} b_a^{j+1})/Δt`` and ``g_a^{j+1} = b_a^{j+1}`` exactly. ``T^{00}(□_a^j)``
 depends on ``ξ_a, ξ_{a+1}`` (through ``ξ_0, ξ_1`` and the strain ``η_1`` of the new level), so
 ``R_a^j`` involves ``ξ_{a-1}, ξ_a, ξ_{a+1}``: a block-tridiagonal nonlinear system (``dim x dim``
-blocks), solved by :func:`msvi.solvers.banded.newton_banded` (colored forward-mode Jacobian,
-block Thomas solve). The first guess is the previous strip's velocity.
+blocks), solved by the chord iteration :func:`msvi.solvers.banded.chord_banded` (the blocks
+from forward-mode derivatives of each cell, factored once per step by cyclic reduction,
+refreshed when the contraction slows; the new strains from relative elements, see
+:func:`_banded_cells`). The first guess is the previous strip's velocity.
 
 For the trapezoidal cells of a *split* density (``∂²l/∂ξ∂η = 0``, every model here) the system
 is block diagonal: ``T^{00}(□_a^j)`` contains ``ξ_a`` only through ``μ_0`` (the corners
@@ -51,7 +53,7 @@ import numpy as np
 
 from ..errors import NewtonError, march_failure
 from ..grid import Grid
-from ..solvers.banded import newton_banded
+from ..solvers.banded import block_tridiagonal_solve, chord_banded
 from ..solvers.boundary import Natural, as_condition
 from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
@@ -272,6 +274,136 @@ def _local_equation(plan: _Plan, g, eta_low, state: _State, fixed, target_xi):
     return equation
 
 
+def _banded_cells(plan: _Plan, g):
+    """The cells of strip ``j`` as functions of the velocities ``ξ_0, ξ_1`` of their two time
+    edges, for the banded level solve: ``(lean, full, constants)``.
+
+    The strain of the new level is computed from relative elements only,
+    ``η_1 = τ^{-1}(τ(Δtξ_0)^{-1} (g_00^{-1} g_01) τ(Δtξ_1))/Δs`` (equal to
+    ``τ^{-1}(g_10^{-1} g_11)/Δs`` with ``g_1q = g_0q τ(Δtξ_q)``), so that the rows are smooth
+    functions of ``ξ`` to round-off. From the absolute elements ``g_1q``, whose translations
+    are rounded to ``ε |p|``, the rows would be a staircase of steps ``ε |p|/Δs`` in the strain
+    (the Newton correction that should follow moves ``g_1q`` by less than one unit in the last
+    place): at 160 elements of the free beam the residual then stalls near ``1.4e-12`` of its
+    terms, against ``2e-14`` from the relative elements.
+
+    ``lean(ξ_0, ξ_1, *constants) -> ((T^{00}, T^{01}), (|T^{00}|, |T^{01}|))``: the partials of
+    the cell's level-``j`` vertices, those the rows of level ``j`` need (``λ_0``, ``dτ^{-1}_{Δs
+    η_0}`` and ``Ad*_{τ(Δsη_0)}`` of the known level computed once per step);
+    ``full(ξ_0, ξ_1, *constants) -> (T, |T|)`` all four, for the partials carried to the next
+    step."""
+    lag, grid = plan.lagrangian, plan.grid
+    group, tau = lag.group, lag.retraction
+    dt, ds = grid.dt, grid.ds
+    rel0 = group.compose(group.inverse(g[:-1]), g[1:])
+    eta0 = tau.tau_inv(rel0) / ds
+    dti0 = tau.dtau_inv(ds * eta0)
+    coad0 = jnp.swapaxes(group.Ad(tau.tau(ds * eta0)), -1, -2)     # Ad*_{τ(Δsη_0)}
+    constants = (g[:-1], g[1:], rel0, eta0, dti0, coad0)
+
+    def corners(x0, x1, g00, g01, r0):
+        t0, t1 = tau.tau(dt * x0), tau.tau(dt * x1)
+        eta1 = tau.tau_inv(group.compose(group.compose(group.inverse(t0), r0), t1)) / ds
+        if lag.invariant:
+            return (g00, g00, g01, g01), eta1
+        return (g00, group.compose(g00, t0), g01, group.compose(g01, t1)), eta1
+
+    def lean(x0, x1, g00, g01, r0, e0, dti, coad):
+        gs, e1 = corners(x0, x1, g00, g01, r0)
+        d_g, d_xi, d_eta = lag.partials(gs, (x0, x1), (e0, e1), dt, ds)
+        m0 = tau.dtau_inv(dt * x0).T @ d_xi[0] / dt
+        m1 = tau.dtau_inv(dt * x1).T @ d_xi[1] / dt
+        l0 = dti.T @ d_eta[0] / ds
+        al0 = coad @ l0
+        a = jnp.abs
+        return ((d_g[0] - m0 - l0, d_g[2] - m1 + al0),
+                (a(d_g[0]) + a(m0) + a(l0), a(d_g[2]) + a(m1) + a(al0)))
+
+    def full(x0, x1, g00, g01, r0, e0, dti, coad):
+        gs, e1 = corners(x0, x1, g00, g01, r0)
+        T, S, _, _ = lag.cell_terms(gs, (x0, x1), (e0, e1), dt, ds)
+        return T, S
+
+    return lean, full, constants
+
+
+def _banded_level(plan: _Plan):
+    """The banded level solve ``(g^j, known, |known|, ξ_target, guess) -> (ξ, T^{1q}, |T^{1q}|,
+    converged, rel, iterations)`` by :func:`msvi.solvers.banded.chord_banded`, with the blocks
+    ``∂R_a/∂ξ_{a'}`` from forward-mode derivatives of each cell (``2 dim`` products per cell,
+    ``T^{00}`` of cell ``a`` in row ``a``, ``T^{01}`` in row ``a + 1``). Forward-mode
+    derivatives are those of the implicit function (``δξ = -J^{-1} ∂R/∂p δp`` at the solution,
+    a ``custom_jvp``), as the iteration stops at the tested iterate."""
+    d = plan.lagrangian.dim
+    fixed = np.array([not plan.left_natural] + [False] * (plan.grid.A - 1)
+                     + [not plan.right_natural])
+    fixed_col = fixed[:, None]
+    free = ~fixed
+    keep_lower = free & np.roll(free, 1)
+    keep_upper = free & np.roll(free, -1)
+
+    def functions(g, known, known_scale, target_xi):
+        lean, full, constants = _banded_cells(plan, g)
+        cells = jax.vmap(lean)
+        cell_jac = jax.vmap(jax.jacfwd(lambda x0, x1, *c: lean(x0, x1, *c)[0], argnums=(0, 1)))
+
+        def equation(z):
+            x = jnp.where(fixed_col, target_xi, z)
+            (t0, t2), (s0, s2) = cells(x[:-1], x[1:], *constants)
+            rows = jnp.where(fixed_col, z - target_xi, _place(t0, t2) + known)
+            scale = jnp.where(fixed, 0.0, jnp.max(_place(s0, s2) + known_scale, axis=1))
+            return rows, scale
+
+        def blocks(z):
+            x = jnp.where(fixed_col, target_xi, z)
+            (j00, j01), (j20, j21) = cell_jac(x[:-1], x[1:], *constants)
+            zero = jnp.zeros((1, d, d))
+            lower = jnp.concatenate([zero, j20])
+            diag = jnp.concatenate([j00, zero]) + jnp.concatenate([zero, j21])
+            upper = jnp.concatenate([j01, zero])
+            return (jnp.where(keep_lower[:, None, None], lower, 0.0),
+                    jnp.where(free[:, None, None], diag, jnp.eye(d)),
+                    jnp.where(keep_upper[:, None, None], upper, 0.0))
+
+        def carry(z):
+            x = jnp.where(fixed_col, target_xi, z)
+            T, S = jax.vmap(full)(x[:-1], x[1:], *constants)
+            return _place(T[:, 1], T[:, 3]), _place(S[:, 1], S[:, 3])
+
+        return equation, blocks, carry
+
+    @jax.custom_jvp
+    def solve(g, known, known_scale, target_xi, guess):
+        equation, blocks, carry = functions(g, known, known_scale, target_xi)
+        res = chord_banded(equation, blocks, guess, plan.rtol, plan.max_iter)
+        up, up_scale = carry(res.z)
+        return (res.z, up, up_scale, res.converged.astype(jnp.float64), res.residual,
+                res.iterations.astype(jnp.float64))
+
+    @solve.defjvp
+    def solve_jvp(primals, tangents):
+        g, known, known_scale, target_xi, _ = primals
+        dg, dknown, dscale, dtarget, _ = tangents
+        out = solve(*primals)
+        z = out[0]
+
+        def rows(g, known, target_xi):
+            return functions(g, known, known_scale, target_xi)[0](z)[0]
+
+        _, d_rows = jax.jvp(rows, (g, known, target_xi), (dg, dknown, dtarget))
+        _, blocks, _ = functions(g, known, known_scale, target_xi)
+        dz = -block_tridiagonal_solve(*blocks(z), d_rows)
+
+        def up(z, g, known_scale, target_xi):
+            return functions(g, known, known_scale, target_xi)[2](z)
+
+        _, (d_up, d_up_scale) = jax.jvp(up, (z, g, known_scale, target_xi),
+                                        (dz, dg, dscale, dtarget))
+        return out, (dz, d_up, d_up_scale, *(jnp.zeros_like(x) for x in out[3:]))
+
+    return solve
+
+
 def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
@@ -287,19 +419,16 @@ def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
         xi = jnp.where(fixed_col, target_xi, xi)
         return xi, jnp.where(fixed_mat, target_g, _advance(lag, g, xi, dt))
 
-    def equation(z):
-        xi, high = level(z)
-        rows, scale, _, _ = _strip(plan, g, high, xi, eta_low)
-        rows = jnp.where(fixed_col, z - target_xi, rows + state.known)
-        scale = jnp.where(fixed, 0.0, jnp.max(scale + state.known_scale, axis=1))
-        return rows, scale
-
     guess = jnp.where(fixed_col, target_xi, state.xi_prev)
-    if plan.local:
-        local = _local_equation(plan, g, eta_low, state, fixed, target_xi)
-        res = newton_blocks(local, guess, plan.rtol, plan.max_iter)
-    else:
-        res = newton_banded(equation, guess, plan.rtol, plan.max_iter)
+    if not plan.local:
+        z, up, up_scale, converged, residual, iterations = _banded_level(plan)(
+            g, state.known, state.known_scale, target_xi, guess)
+        xi, high = level(z)
+        ok = (converged > 0.5) | fixed
+        rel = jnp.where(fixed, 0.0, residual)
+        return _State(high, xi, up, up_scale), ok, rel, iterations.astype(jnp.int64)
+    local = _local_equation(plan, g, eta_low, state, fixed, target_xi)
+    res = newton_blocks(local, guess, plan.rtol, plan.max_iter)
     xi, high = level(res.z)
     _, _, up, up_scale = _strip(plan, g, high, xi, eta_low)
     ok = res.converged | fixed

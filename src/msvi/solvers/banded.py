@@ -31,11 +31,14 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from . import cyclic_reduction
+
 __all__ = [
     "BandedResult",
     "banded_jacobian",
     "block_row_sums",
     "block_tridiagonal_solve",
+    "chord_banded",
     "newton_banded",
     "row_test",
 ]
@@ -144,6 +147,63 @@ def newton_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], 
     init = (z0, jnp.asarray(0), jnp.zeros(n, dtype=bool), jnp.full(n, jnp.inf),
             jnp.asarray(False))
     z, it, done, rel, _ = jax.lax.while_loop(cond, body, init)
+    return BandedResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it)
+
+
+def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
+                 blocks: Callable[[jax.Array], tuple[jax.Array, jax.Array, jax.Array]],
+                 z0: jax.Array, rtol: float, max_iter: int,
+                 refresh: float = 0.25) -> BandedResult:
+    """The chord (simplified Newton) iteration for a block-tridiagonal system ``E(z) = 0``.
+
+    ``equation(z) -> (E: (n, d), S: (n,))`` as for :func:`newton_banded`; ``blocks(z) ->
+    (L, D, U)`` the blocks of its Jacobian. The Jacobian is evaluated and factored
+    (:func:`msvi.solvers.cyclic_reduction.factor`) at ``z0`` only, and every iteration
+
+        z_{k+1} = z_k - J(z_0)^{-1} E(z_k)
+
+    costs one evaluation of ``E`` and one solve with the stored factors. Its first step is
+    Newton's; it then converges linearly with the rate ``|I - J(z_0)^{-1} J(z_k)|``, small when
+    the Jacobian is dominated by terms that do not depend on ``z`` (the inertia and the
+    stiffness of the marches). When the largest relative residual falls by less than the
+    factor ``refresh`` in an iteration (and has not converged), the Jacobian is evaluated and
+    factored again at the new iterate (that iteration is a Newton step).
+
+    Each iterate is tested (the test of :func:`newton_banded`, with ``|J_a|`` of the last
+    factored Jacobian) right after it is computed, and the iteration stops at the first one
+    that passes: no correction follows the last test, so the result is the tested iterate.
+    A non-finite correction stops the iteration at the last finite iterate.
+    ``iterations`` counts the evaluations of ``E``.
+    """
+    n, d = z0.shape
+
+    def prepare(z):
+        lower, diag, upper = blocks(z)
+        return cyclic_reduction.factor(lower, diag, upper), block_row_sums(lower, diag, upper)
+
+    e0, s0 = equation(z0)
+    factors0, sums0 = prepare(z0)
+    done0, rel0 = row_test(e0, s0, sums0, z0, rtol)
+
+    def body(state):
+        z, e, factors, sums, _, rel, it, _ = state
+        step = cyclic_reduction.solve(factors, e)
+        # a non-finite correction (a singular Jacobian, an overflow) ends the iteration at
+        # the last finite iterate, whose residuals then name the rows that failed
+        finite = jnp.all(jnp.isfinite(step))
+        z = jnp.where(finite, z - step, z)
+        e, s = equation(z)
+        done, rel_new = row_test(e, s, sums, z, rtol)
+        slow = ~jnp.all(done) & (jnp.max(rel_new) > refresh * jnp.max(rel)) & finite
+        factors, sums = jax.lax.cond(slow, lambda: prepare(z), lambda: (factors, sums))
+        return z, e, factors, sums, done, rel_new, it + 1, ~finite
+
+    def cond(state):
+        *_, done, _, it, stuck = state
+        return jnp.logical_and(jnp.logical_and(~jnp.all(done), it < max_iter), ~stuck)
+
+    init = (z0, e0, factors0, sums0, done0, rel0, jnp.asarray(1), jnp.asarray(False))
+    z, _, _, _, done, rel, it, _ = jax.lax.while_loop(cond, body, init)
     return BandedResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it)
 
 

@@ -1,0 +1,172 @@
+"""The banded level solve of the midpoint rectangle march: cyclic reduction, the chord
+iteration, and the level of the free beam at 160 elements at rtol = 1e-12."""
+
+import copy
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import msvi  # noqa: F401
+from msvi import Grid, NewtonError
+from msvi.lie import lie_time_stepping
+from msvi.lie import rectangle_marching as rm
+from msvi.models.beam.scenarios import SPECS, build
+from msvi.solvers import cyclic_reduction
+from msvi.solvers.banded import chord_banded, newton_banded
+
+
+def dense(lower, diag, upper):
+    n, d, _ = diag.shape
+    M = np.zeros((n * d, n * d))
+    for a in range(n):
+        M[a * d:(a + 1) * d, a * d:(a + 1) * d] = diag[a]
+        if a > 0:
+            M[a * d:(a + 1) * d, (a - 1) * d:a * d] = lower[a]
+        if a < n - 1:
+            M[a * d:(a + 1) * d, (a + 1) * d:(a + 2) * d] = upper[a]
+    return M
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 33])
+@pytest.mark.parametrize("d", [1, 6])
+def test_cyclic_reduction_solves_the_block_tridiagonal_system(n, d):
+    rng = np.random.default_rng(100 * n + d)
+    lower = rng.standard_normal((n, d, d))
+    upper = rng.standard_normal((n, d, d))
+    # diagonal blocks that need row exchanges inside the block: a zero leading entry
+    diag = rng.standard_normal((n, d, d)) + 6 * np.eye(d)[::-1]
+    if d > 1:
+        diag[:, 0, 0] = 0.0
+    rhs = rng.standard_normal((n, d))
+    factors = cyclic_reduction.factor(*(jnp.asarray(b) for b in (lower, diag, upper)))
+    x = np.asarray(cyclic_reduction.solve(factors, jnp.asarray(rhs)))
+    M = dense(lower, diag, upper)                 # lower[0], upper[-1] ignored
+    assert np.abs(M @ x.ravel() - rhs.ravel()).max() <= 1e-14 * np.abs(M).max() * np.abs(x).max()
+    exact = np.linalg.solve(M, rhs.ravel())
+    assert np.abs(x.ravel() - exact).max() <= 1e-12 * np.linalg.cond(M) * np.abs(exact).max()
+
+
+def test_cyclic_reduction_of_a_singular_system_is_not_finite():
+    n, d = 5, 2
+    lower = upper = jnp.zeros((n, d, d))
+    diag = jnp.ones((n, d, d))                    # singular blocks
+    x = cyclic_reduction.solve(cyclic_reduction.factor(lower, diag, upper), jnp.ones((n, d)))
+    assert not np.all(np.isfinite(np.asarray(x)))
+
+
+def nonlinear_system(n, d, k, seed):
+    rng = np.random.default_rng(seed)
+    lower = rng.standard_normal((n, d, d))
+    diag = rng.standard_normal((n, d, d)) + 6 * np.eye(d)
+    upper = rng.standard_normal((n, d, d))
+    M = jnp.asarray(dense(lower, diag, upper))
+    r = jnp.asarray(rng.standard_normal((n, d)))
+
+    def equation(z):
+        e = (M @ z.ravel()).reshape(n, d) + k * jnp.sin(z) - r
+        return e, jnp.max(jnp.abs(r), axis=1) + jnp.max(jnp.abs(z), axis=1)
+
+    def blocks(z):
+        c = k * jnp.cos(z)
+        return (jnp.asarray(lower), jnp.asarray(diag) + jax.vmap(jnp.diag)(c),
+                jnp.asarray(upper))
+
+    return equation, blocks, M
+
+
+@pytest.mark.parametrize("d", [1, 3])
+def test_chord_iteration_returns_the_tested_solution(d):
+    n = 17
+    equation, blocks, M = nonlinear_system(n, d, 0.3, 20 + d)
+    res = chord_banded(equation, blocks, jnp.zeros((n, d)), 1e-12, 25)
+    ref = newton_banded(equation, jnp.zeros((n, d)), 1e-12, 25)
+    assert bool(jnp.all(res.converged)) and float(jnp.max(res.residual)) <= 1e-12
+    # the residuals reported are those of the iterate returned
+    e, s = equation(res.z)
+    assert float(jnp.max(jnp.max(jnp.abs(e), axis=1) / s)) <= 1e-12
+    # Newton applies one more correction: both satisfy the test, the levels agree to rtol
+    assert float(jnp.max(jnp.abs(res.z - ref.z))) <= 1e-11 * float(jnp.max(jnp.abs(ref.z)))
+    # a chord iteration: more evaluations than Newton's, each without a Jacobian
+    assert int(res.iterations) > int(ref.iterations) - 1
+
+
+def test_chord_iteration_refreshes_a_jacobian_that_stops_contracting():
+    """With a strong nonlinearity the Jacobian at the start contracts slowly; refreshing it
+    when the residual falls by less than ``refresh`` per iteration converges in fewer
+    evaluations than keeping it, and to the same solution."""
+    n, d = 17, 3
+    equation, blocks, _ = nonlinear_system(n, d, 4.0, 7)
+    z0 = jnp.full((n, d), 1.5)
+    kept = chord_banded(equation, blocks, z0, 1e-12, 60, refresh=np.inf)
+    fresh = chord_banded(equation, blocks, z0, 1e-12, 60)
+    assert bool(jnp.all(fresh.converged))
+    assert int(fresh.iterations) < int(kept.iterations)
+    if bool(jnp.all(kept.converged)):
+        assert float(jnp.max(jnp.abs(kept.z - fresh.z))) <= 1e-12
+
+
+def free_beam(A, steps):
+    spec = copy.deepcopy(SPECS["free-beam"])
+    spec["quadrature"] = "midpoint"
+    spec["initial"]["strain"] = [0.3, 0.0, 0.1, 0.0, 0.0, 1.0]
+    scenario = build(spec)
+    ds = 0.8 / A
+    dt = min(1e-4, 0.5 * ds / scenario.beam.wave_speeds["axial"])
+    return dataclasses.replace(scenario, grid=Grid(N=steps, A=A, dt=dt, ds=ds))
+
+
+def absolute_element_step(plan, state, rtol):
+    """One step of the march with the rows computed from the absolute elements ``g^{j+1} =
+    g^j τ(Δt ξ)`` (strains ``τ^{-1}(g_10^{-1} g_11)/Δs``) and Newton's method with the colored
+    forward-mode Jacobian: the previous form of the banded level solve (natural sides)."""
+    lag, grid = plan.lagrangian, plan.grid
+    g = state.g
+    eta_low = rm._strains(lag, g, grid.ds)
+
+    def equation(z):
+        high = rm._advance(lag, g, z, grid.dt)
+        rows, scale, _, _ = rm._strip(plan, g, high, z, eta_low)
+        return rows + state.known, jnp.max(scale + state.known_scale, axis=1)
+
+    res = newton_banded(equation, state.xi_prev, rtol, plan.max_iter)
+    high = rm._advance(lag, g, res.z, grid.dt)
+    _, _, up, up_scale = rm._strip(plan, g, high, res.z, eta_low)
+    return rm._State(high, res.z, up, up_scale), res, equation
+
+
+def test_free_beam_level_at_160_elements_converges_at_rtol_1e_12():
+    """The free rubber beam of the benchmark at 160 elements: every level solve converges at
+    the default rtol = 1e-12, and its levels are those of Newton's method on the rows from
+    the absolute elements (whose residual stalls near 1.4e-12 of the terms, the rounding of
+    the translations of g^{j+1}, so it is run at rtol = 1e-11) to 1e-12."""
+    steps = 3
+    case = free_beam(160, steps)
+    lag, grid = case.beam.lagrangian, case.grid
+    g0, g1 = case.data(grid)
+    sol = lie_time_stepping(lag, grid, g0, g1)            # rtol = 1e-12
+    assert float(np.max(sol.residual)) <= 1e-12
+
+    plan = rm._Plan(lag, grid, True, True, 1e-11, 25)
+    state = rm._initial_state(plan, jnp.asarray(g0), jnp.asarray(g1))
+    step = jax.jit(lambda s: absolute_element_step(plan, s, 1e-11)[:2])
+    for j in range(1, steps):
+        state, res = step(state)
+        assert bool(jnp.all(res.converged))
+        assert np.abs(np.asarray(state.g) - sol.phi[j + 1]).max() <= 1e-12
+    # the velocities agree to the resolution of the absolute elements, ε |p| / Δt
+    xi = sol.info["xi"][-1]
+    assert np.abs(xi - np.asarray(state.xi_prev)).max() <= 1e-9 * np.abs(xi).max()
+
+
+def test_midpoint_failure_names_the_node_and_keeps_the_levels():
+    case = free_beam(20, 6)
+    lag, grid = case.beam.lagrangian, case.grid
+    g0, g1 = case.data(grid)
+    with pytest.raises(NewtonError) as info:
+        lie_time_stepping(lag, grid, g0, g1, max_iter=2)
+    j, a = info.value.node
+    assert j == 1 and 0 <= a <= grid.A and info.value.residual > 1e-12
+    assert info.value.phi.shape == (2, grid.A + 1, 4, 4)
