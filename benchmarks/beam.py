@@ -5,7 +5,8 @@
 Prints, after compilation: the wall time of the `seed-beam-gentle` space stepping (the seed's
 grid and end motion with 1% of its non-rigid part; the seed's own data stop at a = 2, see
 docs/beam.md) and of `seed-beam` up to its failure; then the time stepper of a free rubber
-beam at several numbers of elements, in µs per step and element-steps per second.
+beam at several numbers of elements, in µs per step and per element-step, with the generic
+local solve and with the beam's closed-form one.
 """
 
 from __future__ import annotations
@@ -55,14 +56,20 @@ def main() -> None:
     c = free.beam.wave_speeds["axial"]
     print(f"free rubber beam, dt = min({free.grid.dt:g}, ds / (2c)), c = {c:.1f} m/s, "
           f"{args.steps} steps:")
-    print(f"{'elements':>9s} {'dt':>9s} {'us/step':>9s} {'us/(step*element)':>18s}")
+    print("(generic: the Newton solve with automatic differentiation; closed form: "
+          "msvi.models.beam.cayley_step, the same equations; both timed in this run)")
+    print(f"{'elements':>9s} {'dt':>9s} {'generic us/step':>16s} {'closed us/step':>15s} "
+          f"{'closed us/(step*element)':>25s} {'ratio':>6s}")
     for A in args.sizes:
         ds = 0.8 / A
         dt = min(free.grid.dt, 0.5 * ds / c)  # time stepping needs c dt <= ds
         grid = Grid(N=args.steps, A=A, dt=dt, ds=ds)
         case = dataclasses.replace(free, grid=grid)
-        t = best(case.run, max(1, args.repeat // 2))
-        print(f"{A:9d} {dt:9.2e} {1e6 * t / args.steps:9.1f} {1e6 * t / args.steps / A:18.3f}")
+        reps = max(1, args.repeat // 2)
+        tg = best(lambda: case.run(closed_form=False), reps)
+        tc = best(lambda: case.run(closed_form=True), reps)
+        us_g, us_c = 1e6 * tg / args.steps, 1e6 * tc / args.steps
+        print(f"{A:9d} {dt:9.2e} {us_g:16.1f} {us_c:15.1f} {us_c / A:25.3f} {us_g / us_c:6.2f}")
 
 
 if __name__ == "__main__":

@@ -133,7 +133,7 @@ def msvi_grid(dt: float) -> Grid:
     return Grid(N=n, A=ELEMENTS, dt=T / n, ds=L / ELEMENTS)
 
 
-START = {"start": "consistent"}  # set from --start in main()
+START = {"start": "consistent", "local_solve": "closed-form"}  # set from the options in main()
 
 
 def msvi_levels(grid: Grid):
@@ -156,11 +156,15 @@ def msvi_levels(grid: Grid):
     return g0, advance(g0, twist, grid.dt)
 
 
-def msvi_run(dt: float):
-    """The 2 s simulation: ``Solution`` (``phi``: ``(N+1, A+1, 4, 4)``)."""
+def msvi_run(dt: float, closed_form: bool | None = None):
+    """The 2 s simulation: ``Solution`` (``phi``: ``(N+1, A+1, 4, 4)``), with the beam's
+    closed-form local solve (``--local-solve closed-form``, the default) or the generic one."""
     grid = msvi_grid(dt)
     g0, g1 = msvi_levels(grid)
-    return lie_time_stepping(BEAM.lagrangian, grid, g0, g1, left=g0[0], right="natural")
+    if closed_form is None:
+        closed_form = START["local_solve"] == "closed-form"
+    return lie_time_stepping(BEAM.lagrangian, grid, g0, g1, left=g0[0], right="natural",
+                             closed_form=closed_form)
 
 
 def msvi_energy(sol) -> np.ndarray:
@@ -322,6 +326,9 @@ def main() -> None:
     parser.add_argument("--start", choices=("consistent", "copy"), default="consistent",
                         help="msvi's second level: released from rest to second order, or "
                              "g^1 = g^0 (first order; see msvi_levels)")
+    parser.add_argument("--local-solve", choices=("closed-form", "generic"), default="closed-form",
+                        help="msvi's local solve: the beam's closed form (CayleyBeamStep) or the "
+                             "generic Newton solve with automatic differentiation")
     parser.add_argument("--ref-dt", type=float, default=2.5e-5, help="msvi's reference step")
     parser.add_argument("--msvi-dt", type=float, default=None,
                         help="skip msvi's step selection and use this step")
@@ -333,6 +340,7 @@ def main() -> None:
     parser.add_argument("--core", type=int, default=None, help="the core to pin to")
     args = parser.parse_args()
     START["start"] = args.start
+    START["local_solve"] = args.local_solve
 
     if not args.no_pin and hasattr(os, "sched_setaffinity"):
         core = args.core if args.core is not None else min(os.sched_getaffinity(0))
@@ -456,6 +464,12 @@ def main() -> None:
                            "largest stable step")
     if have_pe and pe_n != ms_n:
         time_pair(pe_n, ms_n, "PyElastica's step", "msvi's step")
+    if START["local_solve"] == "closed-form":
+        # the generic local solve at the same step, for the ratio of the two msvi variants
+        msvi_run(T / ms_n, closed_form=False)
+        generic = min(timed(lambda: msvi_run(T / ms_n, closed_form=False))
+                      for _ in range(max(1, args.repeat // 2)))
+        rows.append(("msvi", "generic local solve", ms_n, generic))
     print(f"{'code':>10s} {'step':>22s} {'dt [s]':>11s} {'steps':>7s} {'wall [s]':>9s} "
           f"{'us/step':>8s}")
     for code, label, n, t in rows:

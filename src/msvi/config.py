@@ -70,6 +70,15 @@ class MarchTable(_Table):
     chunk: Annotated[int, Field(ge=1, le=1_000_000)] = 256
 
 
+class BeamMarchTable(MarchTable):
+    """The beam's march: as :class:`MarchTable`, and ``local_solve``: ``"closed-form"`` for the
+    beam's closed-form local solve of triangle time stepping with the Cayley map
+    (:class:`msvi.models.beam.cayley_step.CayleyBeamStep`, the same equations, several times
+    faster), ``"generic"`` for the Newton solve with automatic differentiation."""
+
+    local_solve: Literal["generic", "closed-form"] = "generic"
+
+
 class MaterialTable(_Table):
     """A preset (``steel``, ``aluminium``, ``rubber``, ``polyethylene``), optionally with some
     of its constants overridden, or all of ``E`` [Pa], ``rho`` [kg/m³] and one of ``nu`` or
@@ -178,7 +187,7 @@ class BeamConfig(_Table):
     retraction: Literal["cayley", "exponential"] = "cayley"
     quadrature: Literal["triangle", "trapezoidal", "midpoint"] = "triangle"
     grid: GridTable
-    march: MarchTable = MarchTable()
+    march: BeamMarchTable = BeamMarchTable()
     initial: BeamInitial
     sides: BeamSides = BeamSides()
     output: OutputTable = OutputTable()

@@ -94,17 +94,36 @@ def free_beam(N, A=20):
     return beam, grid, g0, g1
 
 
-def test_free_beam_conserves_linear_and_angular_momentum_over_1e4_steps():
+@pytest.fixture(scope="module")
+def free_runs():
+    """10^4 steps of the free beam by the generic local solve and by the closed-form one."""
     beam, grid, g0, g1 = free_beam(10_000)
-    sol = lie_time_stepping(beam.lagrangian, grid, g0, g1)
+    generic = lie_time_stepping(beam.lagrangian, grid, g0, g1)
+    closed = lie_time_stepping(beam.lagrangian, grid, g0, g1, closed_form=True)
+    return beam, grid, generic, closed
+
+
+def test_free_beam_conserves_linear_and_angular_momentum_over_1e4_steps(free_runs):
+    beam, grid, sol, _ = free_runs
     JL, _, sl, _ = momentum_maps(beam, grid, sol.phi, xi=sol.info["xi"])
     assert rel(JL - JL[0], sl) <= 1e-12
     assert rel(JL[0], sl) > 0.1  # a nonzero momentum to conserve
 
 
+def test_closed_form_step_follows_the_generic_solve_and_conserves_momentum(free_runs):
+    beam, grid, generic, closed = free_runs
+    # both solve (4.7) to rtol 1e-12: over 10^4 steps the levels agree to round-off
+    assert np.max(np.abs(closed.phi - generic.phi)) <= 1e-11
+    assert rel(closed.info["xi"] - generic.info["xi"], generic.info["xi"]) <= 1e-8
+    assert closed.residual.max() <= 1e-12
+    JL, _, sl, _ = momentum_maps(beam, grid, closed.phi, xi=closed.info["xi"])
+    # a drift of about ε/10 per step (1.4e-12 after 10^4 steps; docs/performance.md)
+    assert rel(JL - JL[0], sl) <= 2e-12
+
+
 def test_free_beam_energy_is_bounded_without_drift_over_1e5_steps():
     beam, grid, g0, g1 = free_beam(100_000, A=10)
-    sol = lie_time_stepping(beam.lagrangian, grid, g0, g1, chunk=4096)
+    sol = lie_time_stepping(beam.lagrangian, grid, g0, g1, chunk=4096, closed_form=True)
     energy = time_energy(beam, grid, sol.phi)
     error = np.abs(energy - energy[0])
     tenth = len(error) // 10

@@ -48,6 +48,12 @@ class LieLagrangian:
         invariant: whether ``l̄_d`` does not depend on ``g`` (the G-invariant, reduced case
             of (4.19)-(4.20)); then ``D_g l̄_d = 0`` is not evaluated.
         name: a label.
+        closed_form_step: optionally, the time step of the triangle march (4.7) for this
+            density with its local solve written out (e.g.
+            :class:`msvi.models.beam.cayley_step.CayleyBeamStep`): a callable with the
+            contract of ``msvi.lie.marching._step``, used by
+            :func:`~msvi.lie.marching.lie_time_stepping` unless ``closed_form=False``. It
+            must solve the same equations as the generic step.
     """
 
     density: Callable
@@ -55,6 +61,7 @@ class LieLagrangian:
     explicit: bool = False
     invariant: bool = False
     name: str = "lie density"
+    closed_form_step: Callable | None = None
 
     def __post_init__(self) -> None:
         if not callable(self.density):

@@ -55,6 +55,7 @@ class _Plan:
     right_natural: bool
     rtol: float
     max_iter: int
+    closed_form: bool = False
 
 
 class _State(NamedTuple):
@@ -148,6 +149,8 @@ def _orthonormalize(g):
 
 
 def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
+    if plan.closed_form:
+        return plan.lagrangian.closed_form_step(plan, state, j, left_vals, right_vals)
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
     dt, ds, A, d = grid.dt, grid.ds, grid.A, lag.dim
@@ -210,9 +213,16 @@ def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
 def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
     def body(state, j):
         new, corrected, ok, rel, its, _, _, xi = _step(plan, state, j, left_vals, right_vals)
-        return new, (corrected, new.g_cur, new.m_prev, ok, rel, its, xi)
+        return new, (corrected, new.g_cur, ok, rel, its, xi)
 
     return jax.lax.scan(body, state, js)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _advance(plan: _Plan, state: _State, js, left_vals, right_vals) -> _State:
+    """The state after the steps ``js`` (to rebuild the state of a failed step)."""
+    return jax.lax.scan(lambda s, j: (_step(plan, s, j, left_vals, right_vals)[0], None),
+                        state, js)[0]
 
 
 @functools.partial(jax.jit, static_argnums=0)
@@ -281,11 +291,12 @@ def check_march_data(lag, grid: Grid, g0, g1, level_name: str):
 
 
 def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
-           node_of, level_name, on_chunk=None, resume: MarchState | None = None):
+           node_of, level_name, on_chunk=None, resume: MarchState | None = None,
+           closed_form: bool = False):
     n = lag.matrix_size
     g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
     plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
-                 int(max_iter))
+                 int(max_iter), bool(closed_form and lag.closed_form_step is not None))
     lv = jnp.asarray(_side_values(lag, grid, left, "first"))
     rv = jnp.asarray(_side_values(lag, grid, right, "last"))
     N = grid.N
@@ -312,7 +323,7 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
         begin = state
         state, out = _run_chunk(plan, state, jnp.arange(start, start + chunk), lv, rv)
         count = min(chunk, N - start)
-        corrected, nxt, m_prev, ok, rel, its, xi = (np.asarray(x[:count]) for x in out)
+        corrected, nxt, ok, rel, its, xi = (np.asarray(x)[:count] for x in out)
         failed = np.flatnonzero(~ok)
         good = count if failed.size == 0 else int(failed[0])
         g[start + 1 : start + 1 + good] = nxt[:good]
@@ -322,8 +333,7 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
         iterations[start - 1 : start - 1 + good] = its[:good]
         if failed.size:
             j = start + good
-            failing = begin if good == 0 else _State(
-                jnp.asarray(g[j - 1]), jnp.asarray(nxt[good - 1]), jnp.asarray(m_prev[good - 1]))
+            failing = begin if good == 0 else _advance(plan, begin, jnp.arange(start, j), lv, rv)
             a = int(_failed_node(plan, failing, j, lv, rv))
             node = node_of(j, a)
             raise march_failure(node, float(rel[good]), int(its[good]), rtol, level_name,
@@ -345,7 +355,7 @@ def _is_rectangle(lagrangian) -> bool:
 def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="natural",
                       right="natural", rtol: float = 1e-12, max_iter: int = 25,
                       chunk: int = 256, on_chunk=None,
-                      resume: MarchState | None = None) -> Solution:
+                      resume: MarchState | None = None, closed_form: bool = False) -> Solution:
     """March (4.7) in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` for (4.8) or prescribed group elements (constant,
@@ -363,6 +373,13 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     :func:`msvi.lie.rectangle_marching.rectangle_time_stepping` (one banded Newton solve per
     level; ``info["xi"]`` then has the velocities of all ``A+1`` time edges; ``on_chunk``
     receives its own march state, which ``resume`` takes back).
+
+    ``closed_form=True``: use the density's ``closed_form_step`` when it has one (the same
+    equations with the local solve written out, e.g. the beam's
+    :class:`~msvi.models.beam.cayley_step.CayleyBeamStep`, several times faster); the levels
+    agree with the generic Newton solve to the solve's tolerance, and the momentum maps are
+    conserved to a few ε per step, not quite as tightly as by the generic solve (see
+    docs/performance.md). Default: the generic solve with automatic differentiation.
     """
     if _is_rectangle(lagrangian):
         from .rectangle_marching import rectangle_time_stepping
@@ -373,7 +390,7 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                              as_condition(right, "a=A"), rtol, max_iter, chunk,
                              node_of=lambda j, a: (j, a), level_name="level",
-                             on_chunk=on_chunk, resume=resume)
+                             on_chunk=on_chunk, resume=resume, closed_form=closed_form)
     return Solution(g, grid, "lie time stepping", res, its, info={"xi": xi})
 
 

@@ -29,6 +29,7 @@ import numpy as np
 from ...lie import Cayley, Retraction, se3
 from ...lie.lagrangian import LieLagrangian
 from ...lie.rectangle import LieRectangleLagrangian
+from .cayley_step import CayleyBeamStep
 from .section import CrossSection, Material
 
 __all__ = ["Beam", "E6", "QUADRATURES"]
@@ -118,5 +119,11 @@ class Beam:
         def density(g, xi, eta, dt, ds):
             return dt * ds * (self.kinetic(xi) - self.strain_energy(eta) - self.potential(g))
 
+        step = None
+        if isinstance(self.retraction, Cayley):
+            step = CayleyBeamStep(tuple(float(x) for x in self.inertia),
+                                  tuple(float(x) for x in self.stiffness), self.gravity,
+                                  float(self.material.rho * self.section.A))
         return LieLagrangian(density, self.retraction, invariant=invariant,
-                             name=f"beam({self.material.name}, {self.section.name})")
+                             name=f"beam({self.material.name}, {self.section.name})",
+                             closed_form_step=step)

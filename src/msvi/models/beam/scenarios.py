@@ -174,6 +174,18 @@ def build(spec: dict) -> BeamScenario:
     grid = Grid(**spec["grid"])
     march = dict(spec.get("march", {}))
     direction = march.pop("direction", "time")
+    local_solve = march.pop("local_solve", "generic")
+    if local_solve not in ("generic", "closed-form"):
+        raise ValueError(f"march.local_solve must be 'generic' or 'closed-form', got "
+                         f"{local_solve!r}")
+    if local_solve == "closed-form":
+        if (direction != "time" or quadrature != "triangle"
+                or getattr(beam.lagrangian, "closed_form_step", None) is None):
+            raise ValueError("march.local_solve = 'closed-form' is the triangle time step with "
+                             "the Cayley map; got direction "
+                             f"{direction!r}, quadrature {quadrature!r}, retraction "
+                             f"{spec.get('retraction', 'cayley')!r}")
+        march["closed_form"] = True
     sides = spec.get("sides", {})
     if direction == "space":
         pair = (sides.get("initial", "natural"), sides.get("final", "natural"))
