@@ -15,19 +15,7 @@ from msvi.lie import lie_time_stepping
 from msvi.lie import rectangle_marching as rm
 from msvi.models.beam.scenarios import SPECS, build
 from msvi.solvers import cyclic_reduction
-from msvi.solvers.banded import chord_banded, newton_banded
-
-
-def dense(lower, diag, upper):
-    n, d, _ = diag.shape
-    M = np.zeros((n * d, n * d))
-    for a in range(n):
-        M[a * d:(a + 1) * d, a * d:(a + 1) * d] = diag[a]
-        if a > 0:
-            M[a * d:(a + 1) * d, (a - 1) * d:a * d] = lower[a]
-        if a < n - 1:
-            M[a * d:(a + 1) * d, (a + 1) * d:(a + 2) * d] = upper[a]
-    return M
+from msvi.solvers.banded import block_tridiagonal_dense, chord_banded, newton_banded
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 33])
@@ -43,7 +31,7 @@ def test_cyclic_reduction_solves_the_block_tridiagonal_system(n, d):
     rhs = rng.standard_normal((n, d))
     factors = cyclic_reduction.factor(*(jnp.asarray(b) for b in (lower, diag, upper)))
     x = np.asarray(cyclic_reduction.solve(factors, jnp.asarray(rhs)))
-    M = dense(lower, diag, upper)                 # lower[0], upper[-1] ignored
+    M = block_tridiagonal_dense(lower, diag, upper)                 # lower[0], upper[-1] ignored
     assert np.abs(M @ x.ravel() - rhs.ravel()).max() <= 1e-14 * np.abs(M).max() * np.abs(x).max()
     exact = np.linalg.solve(M, rhs.ravel())
     assert np.abs(x.ravel() - exact).max() <= 1e-12 * np.linalg.cond(M) * np.abs(exact).max()
@@ -62,7 +50,7 @@ def nonlinear_system(n, d, k, seed):
     lower = rng.standard_normal((n, d, d))
     diag = rng.standard_normal((n, d, d)) + 6 * np.eye(d)
     upper = rng.standard_normal((n, d, d))
-    M = jnp.asarray(dense(lower, diag, upper))
+    M = jnp.asarray(block_tridiagonal_dense(lower, diag, upper))
     r = jnp.asarray(rng.standard_normal((n, d)))
 
     def equation(z):

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import msvi  # noqa: F401
-from msvi.solvers.banded import banded_jacobian, block_tridiagonal_solve, newton_banded
+from msvi.solvers.banded import (banded_jacobian, block_tridiagonal_dense, block_tridiagonal_solve,
+                                 newton_banded)
 
 
 def random_blocks(n, d, rng):
@@ -14,18 +15,6 @@ def random_blocks(n, d, rng):
     diag = rng.standard_normal((n, d, d)) + 6 * np.eye(d)
     upper = rng.standard_normal((n, d, d))
     return lower, diag, upper
-
-
-def dense(lower, diag, upper):
-    n, d, _ = diag.shape
-    M = np.zeros((n * d, n * d))
-    for a in range(n):
-        M[a * d:(a + 1) * d, a * d:(a + 1) * d] = diag[a]
-        if a > 0:
-            M[a * d:(a + 1) * d, (a - 1) * d:a * d] = lower[a]
-        if a < n - 1:
-            M[a * d:(a + 1) * d, (a + 1) * d:(a + 2) * d] = upper[a]
-    return M
 
 
 @pytest.mark.parametrize("d", [1, 2, 6])
@@ -37,14 +26,14 @@ def test_block_tridiagonal_solve_matches_the_dense_system(d):
     rhs = rng.standard_normal((n, d))
     x = np.asarray(block_tridiagonal_solve(*(jnp.asarray(b) for b in (lower, diag, upper)),
                                            jnp.asarray(rhs)))
-    M = dense(lower, diag, upper)
+    M = block_tridiagonal_dense(lower, diag, upper)
     assert np.abs(M @ x.ravel() - rhs.ravel()).max() <= 1e-14 * np.abs(M).max() * np.abs(x).max()
     # forward-mode derivative = the solve of the differentiated system
     dD = rng.standard_normal(diag.shape)
     dx = jax.jvp(lambda D: block_tridiagonal_solve(jnp.asarray(lower), D, jnp.asarray(upper),
                                                    jnp.asarray(rhs)),
                  (jnp.asarray(diag),), (jnp.asarray(dD),))[1]
-    dM = dense(np.zeros_like(lower), dD, np.zeros_like(upper))
+    dM = block_tridiagonal_dense(np.zeros_like(lower), dD, np.zeros_like(upper))
     expected = -np.linalg.solve(M, dM @ x.ravel())
     assert np.abs(np.asarray(dx).ravel() - expected).max() <= 1e-12 * np.abs(expected).max()
 
@@ -54,7 +43,7 @@ def test_three_colored_products_recover_every_block(d):
     rng = np.random.default_rng(10 + d)
     n = 11
     lower, diag, upper = random_blocks(n, d, rng)
-    M = jnp.asarray(dense(lower, diag, upper))
+    M = jnp.asarray(block_tridiagonal_dense(lower, diag, upper))
     L2, D2, U2 = (np.asarray(b) for b in banded_jacobian(lambda v: (M @ v.ravel()).reshape(n, d),
                                                           n, d))
     np.testing.assert_array_equal(D2, diag)
@@ -66,7 +55,7 @@ def test_three_colored_products_recover_every_block(d):
 def test_newton_banded_solves_a_nonlinear_tridiagonal_system(d):
     rng = np.random.default_rng(20 + d)
     n = 17
-    M = jnp.asarray(dense(*random_blocks(n, d, rng)))
+    M = jnp.asarray(block_tridiagonal_dense(*random_blocks(n, d, rng)))
     r = jnp.asarray(rng.standard_normal((n, d)))
 
     def equation(z):

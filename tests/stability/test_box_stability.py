@@ -8,13 +8,12 @@ import json
 import os
 from pathlib import Path
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from msvi import Grid
+from stability_helpers import library_jacobian
 from msvi.models import klein_gordon, wave
 from msvi.solvers.evolution_maps import space_evolution, time_evolution
 from msvi.solvers.space_stepping import space_stepping
@@ -225,20 +224,6 @@ def test_predicted_growth_matches_the_rectangle_marches(quadrature, direction, r
         assert abs(pred.radius - 1) < 1e-6 and pred.log10_amplification < 2
 
 
-def _library_jacobian(evolve, step, n, direction):
-    free = step.free
-
-    def f(x):
-        p0 = jnp.zeros(n + 1).at[free].set(x[: len(free)])
-        p1 = jnp.zeros(n + 1).at[free].set(x[len(free):])
-        phi, _, _ = evolve(p0, p1)
-        if direction == "space":
-            phi = phi.T
-        return jnp.concatenate([phi[1][free], phi[2][free]])
-
-    return np.asarray(jax.jacfwd(f)(jnp.zeros(2 * len(free))))
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("quadrature, direction", [
     ("midpoint", "time"), ("midpoint", "space"), ("trapezoidal", "time"),
@@ -256,7 +241,7 @@ def test_one_step_matrix_is_the_jacobian_of_the_rectangle_march(quadrature, dire
     else:
         step = one_step_matrix(st.transposed(), n, "natural", "prescribed")
         ev = space_evolution(lag, Grid(N=n, A=2, dt=dt, ds=ds), initial="natural", final=0.0)
-    assert np.max(np.abs(_library_jacobian(ev, step, n, direction) - step.M)) < 1e-14
+    assert np.max(np.abs(library_jacobian(ev, step, n, direction) - step.M)) < 1e-14
 
 
 def test_cli_selects_the_cell():

@@ -2,7 +2,6 @@
 the Fourier symbol against the matrices and against its closed form, and the exact Courant
 boundaries of both marching directions."""
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -14,20 +13,7 @@ from msvi.solvers.evolution_maps import space_evolution, time_evolution
 from msvi.stability.linear import lie_stencil, one_step_matrix, scalar_stencil, symbol
 from msvi.stability.predict import predict
 from msvi.stability.problems import Problem
-
-
-def _library_jacobian(evolve, step, n, direction):
-    free = step.free
-
-    def f(x):
-        p0 = jnp.zeros(n + 1).at[free].set(x[: len(free)])
-        p1 = jnp.zeros(n + 1).at[free].set(x[len(free):])
-        phi, _, _ = evolve(p0, p1)
-        if direction == "space":
-            phi = phi.T
-        return jnp.concatenate([phi[1][free], phi[2][free]])
-
-    return np.asarray(jax.jacfwd(f)(jnp.zeros(2 * len(free))))
+from stability_helpers import library_jacobian
 
 
 def test_one_step_matrix_is_the_jacobian_of_the_library_march():
@@ -39,10 +25,10 @@ def test_one_step_matrix_is_the_jacobian_of_the_library_march():
     st = scalar_stencil(lag, dt, ds)
     step = one_step_matrix(st, n, "prescribed", "natural")
     ev = time_evolution(lag, Grid(N=2, A=n, dt=dt, ds=ds), left=0.0, right="natural")
-    assert np.max(np.abs(_library_jacobian(ev, step, n, "time") - step.M)) < 1e-14
+    assert np.max(np.abs(library_jacobian(ev, step, n, "time") - step.M)) < 1e-14
     step = one_step_matrix(st.transposed(), n, "natural", "prescribed")
     ev = space_evolution(lag, Grid(N=n, A=2, dt=dt, ds=ds), initial="natural", final=0.0)
-    assert np.max(np.abs(_library_jacobian(ev, step, n, "space") - step.M)) < 1e-14
+    assert np.max(np.abs(library_jacobian(ev, step, n, "space") - step.M)) < 1e-14
 
 
 @pytest.mark.parametrize("make", [

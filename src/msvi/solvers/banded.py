@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from . import cyclic_reduction
 
@@ -40,8 +41,7 @@ __all__ = [
     "block_tridiagonal_solve",
     "chord_banded",
     "newton_banded",
-    "row_test",
-]
+    "row_test", "block_tridiagonal_dense"]
 
 _EPS = float(jnp.finfo(jnp.float64).eps)
 
@@ -240,3 +240,19 @@ def _linearize(equation, z):
         return lin(v)[0]
 
     return e, linear, s
+
+
+def block_tridiagonal_dense(lower, diag, upper) -> np.ndarray:
+    """The dense ``(n d, n d)`` matrix of the blocks ``lower, diag, upper: (n, d, d)`` (row ``a``:
+    ``lower[a]`` in block column ``a-1``, ``diag[a]`` in ``a``, ``upper[a]`` in ``a+1``;
+    ``lower[0]`` and ``upper[n-1]`` are ignored), for checks and small systems."""
+    lower, diag, upper = (np.asarray(x, dtype=np.float64) for x in (lower, diag, upper))
+    n, d, _ = diag.shape
+    M = np.zeros((n * d, n * d))
+    for a in range(n):
+        M[a * d:(a + 1) * d, a * d:(a + 1) * d] = diag[a]
+        if a > 0:
+            M[a * d:(a + 1) * d, (a - 1) * d:a * d] = lower[a]
+        if a < n - 1:
+            M[a * d:(a + 1) * d, (a + 1) * d:(a + 2) * d] = upper[a]
+    return M
