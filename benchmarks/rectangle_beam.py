@@ -4,7 +4,8 @@
 
 1. The free rubber beam (the ``free-beam`` scenario, 0.8 m, 1 cm square) at 160 elements,
    curvature 0.3/m, ``Δt = min(1e-4, Δs/(2c))``: the wall time of a time step after compilation for the
-   triangle, trapezoidal and midpoint cells, and the ratio to the triangle.
+   triangle, trapezoidal and midpoint cells, and the ratio to the triangle (the generic local
+   solve, as the rectangle cells use; and the beam's closed-form triangle step).
 2. The steel cantilever of ``docs/beam_vibration.md``: for ``A = 20..160`` the error of the
    first bending frequency against Timoshenko (from the linearized scheme) and the measured
    wall time of one time step of the cantilever march (clamped at ``s = 0``, natural at
@@ -56,6 +57,10 @@ def free_beam(steps, repeat, A=160):
         dt = min(1e-4, 0.5 * ds / scenario.beam.wave_speeds["axial"])
         case = dataclasses.replace(scenario, grid=Grid(N=steps, A=A, dt=dt, ds=ds))
         out[cell] = per_step(lambda: case.run(rtol=RTOL[cell]), steps, repeat)
+        if cell == "triangle":
+            # the beam's closed-form local solve of the same triangle step (cayley_step)
+            out["triangle, closed form"] = per_step(
+                lambda: case.run(rtol=RTOL[cell], closed_form=True), steps, repeat)
     return out
 
 
@@ -97,10 +102,13 @@ def main() -> None:
 
     if "step" in args.parts:
         times = free_beam(args.steps, args.repeat)
-        print("free rubber beam, 160 elements, time per step after compilation:")
-        for cell in CELLS:
-            print(f"  {cell:11s} (rtol {RTOL[cell]:g}) {1e6 * times[cell]:9.0f} µs   ratio to "
-                  f"triangle {times[cell] / times['triangle']:.2f}")
+        print("free rubber beam, 160 elements, time per step after compilation (ratios to the "
+              "triangle with the generic local solve, and to the triangle with the beam's "
+              "closed-form one):")
+        closed = times["triangle, closed form"]
+        for cell in (*CELLS, "triangle, closed form"):
+            print(f"  {cell:21s} (rtol {1e-12:g}) {1e6 * times[cell]:9.0f} µs   ratio "
+                  f"{times[cell] / times['triangle']:6.2f}   {times[cell] / closed:6.2f}")
     if "accuracy" not in args.parts:
         return
 
