@@ -5,7 +5,8 @@ Newton's method on the six components of ``ξ_a^j``, with Jacobians from automat
 differentiation. For the beam density (5.1) with the Cayley map the local equation has a
 structure that makes most of that work unnecessary; this module solves *the same equations*
 with it, for the march to use in place of the generic local solve (same levels to the
-tolerance of the solve; ``tests/beam/test_cayley_step.py`` checks both against each other).
+tolerance of the solve; ``tests/beam/test_beam.py`` and ``tests/beam/test_cayley_step.py``
+check both against each other).
 
 **The local equation.** At node ``a`` the step solves ``μ(ξ)/Δt + k_a - g^{-1}D_g l̄ = 0`` with
 the known ``k_a = -Ad*_{τ(Δt ξ_a^{j-1})} μ_a^{j-1}/Δt + (λ_a^j - Ad*_{τ(Δs η_{a-1}^j)} λ_{a-1}^j)/Δs``
@@ -28,14 +29,16 @@ solved by Newton's method with the ``3 x 3`` Jacobian (``p`` held fixed: its dep
 ``ω`` enters at relative order ``Δt³|p|²/(m |J_ω|)``, so the iteration is quadratic for all
 practical purposes) and the ``3 x 3`` solve by the adjugate, starting from ``ω = J_ω^{-1} b_w``.
 Every operation is written component by component over the nodes, so that the compiler fuses
-a whole step into a few loops.
+the step into short loops over the nodes (docs/performance.md).
 
 The free end (4.8): ``λ_{A-1}^j = 0`` is ``C(η_{A-1}^j - E6) = 0`` for the beam, so
 ``η_{A-1}^j = E6`` and ``g_A^j = g_{A-1}^j cay(Δs E6) = (R_{A-1}, r_{A-1} + Δs R_{A-1} e_3)``
 without a solve.
 
-The convergence test and the reported residual are those of the generic march: the relative
-residual of the six-component equation, ``max|E|/max(|μ|/Δt + |k| + |D_g l̄|)`` per node.
+The convergence test and the reported residual are those of the generic march, the relative
+residual of the six-component equation ``max|E|`` per node, with the scale
+``max|μ|/Δt + max|m^{j-1}|/Δt + (max|λ_a| + max|Ad* λ_{a-1}|)/Δs + max|D_g l̄|`` (at least
+the generic march's component-wise one). Newton's method drives this residual itself to zero.
 """
 
 from __future__ import annotations
