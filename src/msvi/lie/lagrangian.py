@@ -36,8 +36,25 @@ from .retractions import Retraction
 __all__ = ["LieLagrangian"]
 
 
+class OnGroup:
+    """The group of a density's ``retraction``, its algebra's dimension and its matrix size
+    (4 for SE(3), 3 for SO(3)), for the densities on triangles and on rectangles."""
+
+    @property
+    def group(self):
+        return self.retraction.group
+
+    @property
+    def dim(self) -> int:
+        return self.retraction.dim
+
+    @property
+    def matrix_size(self) -> int:
+        return 4 if self.dim == 6 else 3
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
-class LieLagrangian:
+class LieLagrangian(OnGroup):
     """A trivialized discrete density ``l̄_d(g, ξ, η)`` on the group of ``retraction``.
 
     Args:
@@ -69,18 +86,6 @@ class LieLagrangian:
         if not isinstance(self.retraction, Retraction):
             raise TypeError(f"retraction must be a msvi.lie.Retraction, got {self.retraction!r}")
         self._check()
-
-    @property
-    def group(self):
-        return self.retraction.group
-
-    @property
-    def dim(self) -> int:
-        return self.retraction.dim
-
-    @property
-    def matrix_size(self) -> int:
-        return 4 if self.dim == 6 else 3
 
     def __call__(self, g, xi, eta, dt, ds, j=0, a=0):
         if self.explicit:

@@ -76,6 +76,8 @@ import numpy as np
 from ..equations import assemble
 from ..grid import RECTANGLE, Cell, Grid
 from ..lagrangian import cached_transpose
+from .equations import check_group_field
+from .lagrangian import OnGroup
 from .retractions import Retraction
 
 __all__ = ["QUADRATURES", "LieRectangleLagrangian", "rectangle_cell_terms",
@@ -86,7 +88,7 @@ QUADRATURES = ("trapezoidal", "midpoint")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class LieRectangleLagrangian:
+class LieRectangleLagrangian(OnGroup):
     """The rectangle-cell density of a continuous trivialized Lagrangian on ``G``.
 
     Args:
@@ -146,18 +148,6 @@ class LieRectangleLagrangian:
             if not np.all(block == 0.0):
                 return False
         return True
-
-    @property
-    def group(self):
-        return self.retraction.group
-
-    @property
-    def dim(self) -> int:
-        return self.retraction.dim
-
-    @property
-    def matrix_size(self) -> int:
-        return 4 if self.dim == 6 else 3
 
     # -- the density --------------------------------------------------------------------------
 
@@ -259,18 +249,9 @@ class LieRectangleLagrangian:
 
 # -- fields on a grid -------------------------------------------------------------------------
 
-def _check_field(lag, grid: Grid, g):
-    n = lag.matrix_size
-    g = jnp.asarray(g, dtype=jnp.float64)
-    if g.shape != (*grid.shape, n, n):
-        raise ValueError(f"g must have shape (N+1, A+1, {n}, {n}) = {(*grid.shape, n, n)}, "
-                         f"got {g.shape}")
-    return g
-
-
 def rectangle_velocities(lag: LieRectangleLagrangian, grid: Grid, g) -> jax.Array:
     """``ξ_a^j = τ^{-1}((g_a^j)^{-1} g_a^{j+1})/Δt`` on every time edge, ``(N, A+1, dim)``."""
-    g = _check_field(lag, grid, g)
+    g = check_group_field(lag, grid, g)
     group = lag.group
     return lag.retraction.tau_inv(group.compose(group.inverse(g[:-1]), g[1:])) / grid.dt
 
@@ -298,7 +279,7 @@ def rectangle_cell_terms(lag: LieRectangleLagrangian, grid: Grid, g, xi=None, et
     ``xi``: the velocities ``(N, A+1, dim)`` a time march solved for (``info["xi"]``),
     ``eta``: the strains ``(N+1, A, dim)`` a space march solved for (``info["eta"]``), used
     instead of recomputing them from ``g`` (which loses ``ε/(Δt|ξ|)`` to rounding)."""
-    g = _check_field(lag, grid, g)
+    g = check_group_field(lag, grid, g)
     xi = rectangle_velocities(lag, grid, g) if xi is None else jnp.asarray(xi, jnp.float64)
     eta = _strains(lag, grid, g) if eta is None else jnp.asarray(eta, jnp.float64)
     if xi.shape != (grid.N, grid.A + 1, lag.dim):
@@ -330,7 +311,7 @@ def rectangle_momentum_maps(lag: LieRectangleLagrangian, grid: Grid, g, basis=No
     of the subgroup spanned by the rows of ``basis``): ``(4, N, A, r)``. Sum them with
     :func:`msvi.structure.evolution.time_momenta` (``cell=RECTANGLE``) for ``J_L`` and
     :func:`~msvi.structure.evolution.space_momenta` for ``J_N``."""
-    g = _check_field(lag, grid, g)
+    g = check_group_field(lag, grid, g)
     group = lag.group
     basis = jnp.eye(lag.dim) if basis is None else jnp.asarray(basis, dtype=jnp.float64)
     T, _, _, _ = rectangle_cell_terms(lag, grid, g, xi, eta)
