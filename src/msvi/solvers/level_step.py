@@ -61,7 +61,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .banded import block_row_sums, block_tridiagonal_solve, row_test
+from .banded import block_row_sums, block_tridiagonal_dense, block_tridiagonal_solve, row_test
 from .dependence import dependencies
 
 __all__ = ["covers_both_levels", "level_step"]
@@ -178,6 +178,17 @@ class _Structure(NamedTuple):
     inverse: np.ndarray | None   # the inverse diagonal blocks, or the dense inverse
 
 
+def _finite_inverse(M):
+    """``M^{-1}`` (batched over leading axes), or ``None`` if ``M`` is singular or the inverse
+    is not finite."""
+    with np.errstate(all="ignore"):
+        try:
+            inverse = np.linalg.inv(M)
+        except np.linalg.LinAlgError:
+            return None
+    return inverse if np.all(np.isfinite(inverse)) else None
+
+
 @functools.lru_cache(maxsize=64)
 def _structure(plan) -> _Structure:
     """What the plan's cell tells about the level system, decided once per plan.
@@ -209,28 +220,12 @@ def _structure(plan) -> _Structure:
         row_sums = np.asarray(block_row_sums(*bands))
     lower, diag, upper = (np.asarray(b) for b in bands)
     if not np.any(lower) and not np.any(upper):
-        with np.errstate(all="ignore"):
-            try:
-                inverse = np.linalg.inv(diag)
-            except np.linalg.LinAlgError:
-                inverse = None
-        if inverse is not None and np.all(np.isfinite(inverse)):
+        inverse = _finite_inverse(diag)
+        if inverse is not None:
             return _Structure(True, True, (lower, diag, upper), row_sums, "diagonal", inverse)
     if (A + 1) * m <= DENSE_LIMIT:
-        dense = np.zeros(((A + 1) * m, (A + 1) * m))
-        for a in range(A + 1):
-            rows = slice(a * m, (a + 1) * m)
-            dense[rows, rows] = diag[a]
-            if a > 0:
-                dense[rows, (a - 1) * m : a * m] = lower[a]
-            if a < A:
-                dense[rows, (a + 1) * m : (a + 2) * m] = upper[a]
-        with np.errstate(all="ignore"):
-            try:
-                inverse = np.linalg.inv(dense)
-            except np.linalg.LinAlgError:
-                inverse = None
-        if inverse is not None and np.all(np.isfinite(inverse)):
+        inverse = _finite_inverse(block_tridiagonal_dense(lower, diag, upper))
+        if inverse is not None:
             return _Structure(True, True, (lower, diag, upper), row_sums, "dense", inverse)
     return _Structure(True, True, (lower, diag, upper), row_sums, "banded", None)
 
