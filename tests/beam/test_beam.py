@@ -117,7 +117,8 @@ def test_closed_form_step_follows_the_generic_solve_and_conserves_momentum(free_
     assert rel(closed.info["xi"] - generic.info["xi"], generic.info["xi"]) <= 1e-8
     assert closed.residual.max() <= 1e-12
     JL, _, sl, _ = momentum_maps(beam, grid, closed.phi, xi=closed.info["xi"])
-    # a drift of about ε/10 per step (1.4e-12 after 10^4 steps; docs/performance.md)
+    # rounding accumulated step by step: below n ε = 2.2e-12 for n = 10^4 steps (one rounding
+    # of the momentum balance per step; docs/performance.md)
     assert rel(JL - JL[0], sl) <= 2e-12
 
 
