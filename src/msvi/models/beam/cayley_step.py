@@ -202,6 +202,116 @@ def _vmax(*vs):
     return out
 
 
+def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, one, newton_steps):
+    """Solve the local equations ``E = μ(ξ)/Δt + k - d = 0`` of the nodes at once (the module
+    docstring): ``k = (kw, kv)``, the translational ``d = dgv`` (``g^{-1} D_g`` of the density,
+    whose rotational part is zero for the beam), all ``(3, n)``; ``scale_k``, ``scale_kw``:
+    ``(n,)``, the scales of ``k`` (with and without its translational rows); ``solved``: the
+    nodes whose iterates the test waits for. ``μ(ξ) = (dcay^{-1}_{Δt ξ})^T Δt Δs J ξ`` with
+    ``J = diag(Jw, m I)``, ``Jw: (3, 1)`` or ``(3, n)``, ``m`` a number or ``(n,)``.
+
+    Returns ``(w, u, μ_w, μ_v, ok, rel, iterations)``: ``Δt ξ = (w, u)`` and ``μ(ξ)``, each
+    ``(3, n)``, the test passed and the relative residual per node, and the iterations."""
+    grid = plan.grid
+    dt, ds = grid.dt, grid.ds
+    dts = dt * ds
+    bw = (-1.0 / ds) * kw
+    bv = (1.0 / ds) * (dgv - kv)
+    kw, kv, dgv, scale_k, scale_kw, bw, bv = _barrier(
+        (kw, kv, dgv, scale_k, scale_kw, bw, bv), one)
+    scale_k = scale_k + _vmax(dgv)
+
+    def momentum(w):
+        """``p(w)`` from the translational equation."""
+        # b_v - q, q = (½ w × b_v - ¼ (w·b_v) w + ¼ |w|² b_v)/(1 + |w|²/4): the rounding
+        # of the denominator then touches only the small q (written as the quotient of the
+        # whole, it biases p by a relative ε that is nearly the same every step, and the
+        # momentum drifts linearly)
+        ww = 0.25 * _dot(w, w)
+        q = 0.5 * _cross(w, bv) + (-0.25 * _dot(w, bv)) * w + ww * bv
+        return _barrier(bv - (1.0 / (1.0 + ww)) * q, one)
+
+    c = dt * dt / (4.0 * m)
+
+    def evaluate(omega):
+        """At ``ξ = (ω, p(Δt ω)/m)``: the rotational rows ``E_w`` of the six-component
+        equation of the generic march, ``E = μ(ξ)/Δt + k - g^{-1}D_g l̄``, with ``μ(ξ)``
+        computed from ``ξ`` (the translational rows hold by the construction of ``p``, to
+        rounding); per node, the two residuals of the test (module docstring), ``max|E|``
+        and ``max|E_w|``, with their scales; ``(w, u, μ)``; and ``p``. Newton's method drives this ``E`` itself to zero, so
+        the momenta carried to the next step are those of the velocities returned and the
+        momentum balance telescopes to rounding."""
+        w = dt * omega
+        p = momentum(w)
+        u = (dt / m) * p
+        mu = _barrier(_dcay_inv_t(w, u, dts * Jw * omega, dts * p), one)
+        ew = mu[0] / dt + kw
+        ev = mu[1] / dt + kv - dgv
+        err_w = _vmax(ew)
+        err = jnp.stack([jnp.maximum(err_w, _vmax(ev)), err_w])
+        # (the rotational rows hold (dcay^{-1})^T's coupling ½ u × y_v + ¼ (...) of the
+        # translational momentum y_v = Δt Δs p, zero in exact arithmetic for u ∥ p but not in
+        # rounding: its terms are of the size |u| |y_v|)
+        coupling = _vmax(u) * (dts * _vmax(p))
+        scale = jnp.stack([_vmax(*mu) / dt + scale_k,
+                           (_vmax(mu[0]) + coupling) / dt + scale_kw])
+        return ew, err, scale, (w, u, mu), p
+
+    def newton(omega, ew, p, exact=False):
+        """A Newton step for ``E_w(ω) = Δs F(ω)``, with the ``3 x 3`` Jacobian ``Δs dF/dω``,
+        ``F(ω) = J_ω ω + (Δt/2) ω × J_ω ω + (Δt²/4)(ω·J_ω ω) ω + (Δt²/4m)(|p|² ω - (p·ω) p)
+        - b_w``: with ``p`` held fixed, or (``exact``) with its dependence on ``ω`` too,
+        ``dp/dω = (Δt/2) (I + W/2)^{-1} P̂ = (Δt/2) (I - W/2 + w w^T/4) P̂/(1 + |w|²/4)``
+        (from ``(I + W/2) p = b_v``; ``P̂ x = p × x``)."""
+        pi = Jw * omega
+        diag = 0.25 * dt * dt * _dot(omega, pi) + c * _dot(p, p)
+        DF = (_eye(omega) * (Jw + diag)
+              + 0.5 * dt * (_hat(omega) * Jw[None] - _hat(pi))
+              + (0.5 * dt * dt * omega)[:, None] * pi[None] - (c * p)[:, None] * p[None])
+        if exact:
+            w = dt * omega
+            P = _eye(w) - 0.5 * _hat(w) + 0.25 * w[:, None] * w[None]
+            dp = ((0.5 * dt) / (1.0 + 0.25 * _dot(w, w))) * _matmul(P, _hat(p))
+            Gp = c * (2.0 * omega[:, None] * p[None] - _eye(omega) * _dot(p, omega)
+                      - p[:, None] * omega[None])
+            DF = DF + _matmul(Gp, _barrier(dp, one))
+        return _barrier(omega - _solve3(_barrier(DF, one), (1.0 / ds) * ew), one)
+
+    def bound(scale):
+        """The residuals allowed, ``(rtol + 8ε)`` times each scale (``8ε``: the rounding of
+        the largest terms of the rows)."""
+        return (plan.rtol + 8.0 * _EPS) * scale
+
+    def converged(err, scale):
+        return jnp.logical_or(jnp.all(err <= bound(scale), axis=0), ~solved)
+
+    # the first iterate: F without its O(Δt ω) terms and with p = b_v, a linear system
+    # (J_ω + (Δt²/4m)(|b_v|² I - b_v b_v^T)) ω = b_w; the p-terms are not small, they are
+    # of relative size Δt² m |v|²/(4 |J_ω|): 2e-3 at 1 m/s, 0.1 at the 7 m/s of the whip
+    # of benchmarks/pyelastica_cantilever.py
+    M0 = _eye(bw) * (Jw + c * _dot(bv, bv)) - (c * bv)[:, None] * bv[None]
+    omega = _barrier(_solve3(_barrier(M0, one), bw), one)
+    state0 = evaluate(omega)
+    for _ in range(newton_steps):
+        omega = newton(omega, state0[0], state0[4])
+        state0 = evaluate(omega)
+
+    def cond(carry):
+        _, it, (_, err, scale, _, _) = carry
+        return jnp.logical_and(~jnp.all(converged(err, scale)), it < plan.max_iter)
+
+    def body(carry):
+        omega, it, (ew, _, _, _, p) = carry
+        omega = newton(omega, ew, p, exact=True)
+        return omega, it + 1, evaluate(omega)
+
+    omega, its, (_, err, scale, (w, u, (muw, muv)), _) = jax.lax.while_loop(
+        cond, body, (omega, jnp.asarray(newton_steps + 1), state0))
+    ok = converged(err, scale)
+    rel = jnp.max(jnp.where(err > 0, plan.rtol * err / bound(scale), 0.0), axis=0)
+    return w, u, muw, muv, ok, rel, its
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class CayleyBeamStep:
     """The time step of the triangle march (4.7) for the beam density (5.1) with the Cayley
@@ -274,104 +384,11 @@ class CayleyBeamStep:
             dgv = (dts * m) * _rtvec(R0, jnp.asarray(self.gravity))
         else:
             dgv = jnp.zeros((3, A))
-        bw = (-1.0 / ds) * kw
-        bv = (1.0 / ds) * (dgv - kv)
-        kw, kv, dgv, scale_k, scale_kw, bw, bv = _barrier(
-            (kw, kv, dgv, scale_k, scale_kw, bw, bv), one)
-        scale_k = scale_k + _vmax(dgv)
-
-        def momentum(w):
-            """``p(w)`` from the translational equation."""
-            # b_v - q, q = (½ w × b_v - ¼ (w·b_v) w + ¼ |w|² b_v)/(1 + |w|²/4): the rounding
-            # of the denominator then touches only the small q (written as the quotient of the
-            # whole, it biases p by a relative ε that is nearly the same every step, and the
-            # momentum drifts linearly)
-            ww = 0.25 * _dot(w, w)
-            q = 0.5 * _cross(w, bv) + (-0.25 * _dot(w, bv)) * w + ww * bv
-            return _barrier(bv - (1.0 / (1.0 + ww)) * q, one)
-
-        c = dt * dt / (4.0 * m)
-
-        def evaluate(omega):
-            """At ``ξ = (ω, p(Δt ω)/m)``: the rotational rows ``E_w`` of the six-component
-            equation of the generic march, ``E = μ(ξ)/Δt + k - g^{-1}D_g l̄``, with ``μ(ξ)``
-            computed from ``ξ`` (the translational rows hold by the construction of ``p``, to
-            rounding); per node, the two residuals of the test (module docstring), ``max|E|``
-            and ``max|E_w|``, with their scales; ``(w, u, μ)``; and ``p``. Newton's method drives this ``E`` itself to zero, so
-            the momenta carried to the next step are those of the velocities returned and the
-            momentum balance telescopes to rounding."""
-            w = dt * omega
-            p = momentum(w)
-            u = (dt / m) * p
-            mu = _barrier(_dcay_inv_t(w, u, dts * Jw * omega, dts * p), one)
-            ew = mu[0] / dt + kw
-            ev = mu[1] / dt + kv - dgv
-            err_w = _vmax(ew)
-            err = jnp.stack([jnp.maximum(err_w, _vmax(ev)), err_w])
-            # (the rotational rows hold (dcay^{-1})^T's coupling ½ u × y_v + ¼ (...) of the
-            # translational momentum y_v = Δt Δs p, zero in exact arithmetic for u ∥ p but not in
-            # rounding: its terms are of the size |u| |y_v|)
-            coupling = _vmax(u) * (dts * _vmax(p))
-            scale = jnp.stack([_vmax(*mu) / dt + scale_k,
-                               (_vmax(mu[0]) + coupling) / dt + scale_kw])
-            return ew, err, scale, (w, u, mu), p
-
-        def newton(omega, ew, p, exact=False):
-            """A Newton step for ``E_w(ω) = Δs F(ω)``, with the ``3 x 3`` Jacobian ``Δs dF/dω``,
-            ``F(ω) = J_ω ω + (Δt/2) ω × J_ω ω + (Δt²/4)(ω·J_ω ω) ω + (Δt²/4m)(|p|² ω - (p·ω) p)
-            - b_w``: with ``p`` held fixed, or (``exact``) with its dependence on ``ω`` too,
-            ``dp/dω = (Δt/2) (I + W/2)^{-1} P̂ = (Δt/2) (I - W/2 + w w^T/4) P̂/(1 + |w|²/4)``
-            (from ``(I + W/2) p = b_v``; ``P̂ x = p × x``)."""
-            pi = Jw * omega
-            diag = 0.25 * dt * dt * _dot(omega, pi) + c * _dot(p, p)
-            DF = (_eye(omega) * (Jw + diag)
-                  + 0.5 * dt * (_hat(omega) * Jw[None] - _hat(pi))
-                  + (0.5 * dt * dt * omega)[:, None] * pi[None] - (c * p)[:, None] * p[None])
-            if exact:
-                w = dt * omega
-                P = _eye(w) - 0.5 * _hat(w) + 0.25 * w[:, None] * w[None]
-                dp = ((0.5 * dt) / (1.0 + 0.25 * _dot(w, w))) * _matmul(P, _hat(p))
-                Gp = c * (2.0 * omega[:, None] * p[None] - _eye(omega) * _dot(p, omega)
-                          - p[:, None] * omega[None])
-                DF = DF + _matmul(Gp, _barrier(dp, one))
-            return _barrier(omega - _solve3(_barrier(DF, one), (1.0 / ds) * ew), one)
-
         # node 0 of a prescribed side is not solved for (its velocity comes from the given
         # g_0^{j+1} below): its iterate must not hold the iteration up
         solved = jnp.arange(A) >= (0 if plan.left_natural else 1)
-
-        def bound(scale):
-            """The residuals allowed, ``(rtol + 8ε)`` times each scale (``8ε``: the rounding of
-            the largest terms of the rows)."""
-            return (plan.rtol + 8.0 * _EPS) * scale
-
-        def converged(err, scale):
-            return jnp.logical_or(jnp.all(err <= bound(scale), axis=0), ~solved)
-
-        # the first iterate: F without its O(Δt ω) terms and with p = b_v, a linear system
-        # (J_ω + (Δt²/4m)(|b_v|² I - b_v b_v^T)) ω = b_w; the p-terms are not small, they are
-        # of relative size Δt² m |v|²/(4 |J_ω|): 2e-3 at 1 m/s, 0.1 at the 7 m/s of the whip
-        # of benchmarks/pyelastica_cantilever.py
-        M0 = _eye(bw) * (Jw + c * _dot(bv, bv)) - (c * bv)[:, None] * bv[None]
-        omega = _barrier(_solve3(_barrier(M0, one), bw), one)
-        state0 = evaluate(omega)
-        for _ in range(self.newton_steps):
-            omega = newton(omega, state0[0], state0[4])
-            state0 = evaluate(omega)
-
-        def cond(carry):
-            _, it, (_, err, scale, _, _) = carry
-            return jnp.logical_and(~jnp.all(converged(err, scale)), it < plan.max_iter)
-
-        def body(carry):
-            omega, it, (ew, _, _, _, p) = carry
-            omega = newton(omega, ew, p, exact=True)
-            return omega, it + 1, evaluate(omega)
-
-        omega, its, (_, err, scale, (w, u, (muw, muv)), _) = jax.lax.while_loop(
-            cond, body, (omega, jnp.asarray(self.newton_steps + 1), state0))
-        ok = converged(err, scale)
-        rel = jnp.max(jnp.where(err > 0, plan.rtol * err / bound(scale), 0.0), axis=0)
+        w, u, muw, muv, ok, rel, its = _local_solve(plan, Jw, m, kw, kv, dgv, scale_k,
+                                                    scale_kw, solved, one, self.newton_steps)
         if not plan.left_natural:
             # the prescribed node 0: ξ_0 from the given g_0^{j+1}, μ_0 computed from it
             Rl, xl = _split(left_vals[j + 1][None])
