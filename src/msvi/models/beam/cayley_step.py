@@ -88,18 +88,6 @@ def _cross(a, b):
                       a[0] * b[1] - a[1] * b[0]])
 
 
-def _hat(w):
-    """``W`` with ``W x = w × x``: ``(3, 3, n)``."""
-    z = jnp.zeros_like(w[0])
-    return jnp.stack([jnp.stack([z, -w[2], w[1]]), jnp.stack([w[2], z, -w[0]]),
-                      jnp.stack([-w[1], w[0], z])])
-
-
-def _eye(n_like):
-    """The identity ``(3, 3, 1)``."""
-    return jnp.eye(3, dtype=n_like.dtype)[:, :, None]
-
-
 def _matvec(M, x):
     """``M x``."""
     return M[:, 0] * x[0] + M[:, 1] * x[1] + M[:, 2] * x[2]
@@ -121,6 +109,13 @@ def _rtmul(A, B):
     return A[0][:, None] * B[0][None] + A[1][:, None] * B[1][None] + A[2][:, None] * B[2][None]
 
 
+def _mat(rows):
+    """A nested tuple of 3 x 3 node arrays as ``(3, 3, n)``: the matrices below are written
+    entry by entry, without arithmetic on the zeros and ones of ``I`` and of cross-product
+    matrices."""
+    return jnp.stack([jnp.stack(list(r)) for r in rows])
+
+
 def _solve3(M, r):
     """``M^{-1} r`` by the adjugate (Cramer's rule)."""
     c0, c1, c2 = _cross(M[1], M[2]), _cross(M[2], M[0]), _cross(M[0], M[1])
@@ -130,7 +125,14 @@ def _solve3(M, r):
 
 def _orthonormalize(R):
     """One Newton-Schulz step ``R (3I - R^T R)/2`` (as :func:`msvi.lie.marching._orthonormalize`)."""
-    return _matmul(R, 1.5 * _eye(R) - 0.5 * _rtmul(R, R))
+    S = {}
+    for k in range(3):
+        for i in range(k, 3):
+            S[k, i] = S[i, k] = R[0, k] * R[0, i] + R[1, k] * R[1, i] + R[2, k] * R[2, i]
+    T = tuple(tuple(1.5 - 0.5 * S[k, i] if k == i else -0.5 * S[k, i] for i in range(3))
+              for k in range(3))
+    return _mat(tuple(tuple(R[k, 0] * T[0][i] + R[k, 1] * T[1][i] + R[k, 2] * T[2][i]
+                            for i in range(3)) for k in range(3)))
 
 
 def _cay(w, u):
@@ -138,8 +140,12 @@ def _cay(w, u):
     (se3.cay), with ``W² = w w^T - |w|² I``."""
     ww = _dot(w, w)
     k = 1.0 / (4.0 + ww)
-    R = (_eye(w) * (1.0 - 2.0 * k * ww) + 4.0 * k * _hat(w)
-         + (2.0 * k * w)[:, None] * w[None])
+    a = 1.0 - 2.0 * k * ww
+    h = 4.0 * k * w
+    t = 2.0 * k * w
+    W = ((None, -h[2], h[1]), (h[2], None, -h[0]), (-h[1], h[0], None))
+    R = _mat(tuple(tuple(a + t[r] * w[r] if r == i else W[r][i] + t[r] * w[i]
+                         for i in range(3)) for r in range(3)))
     wxu = _cross(w, u)
     return R, u + k * (2.0 * wxu + _cross(w, wxu))
 
@@ -156,12 +162,29 @@ def _dcay_inv_t(w, u, yw, yv):
     of its blocks ``P = I - W/2 + w w^T/4``, ``Q = -U/2 + (u w^T - (w·u) I)/4``,
     ``D = I - W/2`` with the vectors, in the order of the matrix form: the momentum maps of
     the diagnostics evaluate the same form, and a march whose local equation rounds like them
-    conserves what they measure to rounding without a drift."""
-    I, W, U = _eye(w), _hat(w), _hat(u)
-    P = I - 0.5 * W + 0.25 * w[:, None] * w[None]
-    Q = -0.5 * U + 0.25 * (u[:, None] * w[None] - I * _dot(w, u))
-    D = I - 0.5 * W
-    return _rtvec(P, yw) + _rtvec(Q, yv), _rtvec(D, yv)
+    conserves what they measure to rounding without a drift. The entries are written out with
+    the structural zeros and ones of ``I`` and ``W`` left out (``0 - x = -x``, ``1 x = x``:
+    the same values; about 7% of the step's time was the arithmetic on them)."""
+    w0, w1, w2 = w[0], w[1], w[2]
+    u0, u1, u2 = u[0], u[1], u[2]
+    h0, h1, h2 = 0.5 * w0, 0.5 * w1, 0.5 * w2
+    q01, q02, q12 = 0.25 * w0 * w1, 0.25 * w0 * w2, 0.25 * w1 * w2
+    P = ((1.0 + 0.25 * w0 * w0, h2 + q01, -h1 + q02),
+         (-h2 + q01, 1.0 + 0.25 * w1 * w1, h0 + q12),
+         (h1 + q02, -h0 + q12, 1.0 + 0.25 * w2 * w2))
+    wu = _dot(w, u)
+    g0, g1, g2 = 0.5 * u0, 0.5 * u1, 0.5 * u2
+    Q = ((0.25 * (u0 * w0 - wu), g2 + 0.25 * (u0 * w1), -g1 + 0.25 * (u0 * w2)),
+         (-g2 + 0.25 * (u1 * w0), 0.25 * (u1 * w1 - wu), g0 + 0.25 * (u1 * w2)),
+         (g1 + 0.25 * (u2 * w0), -g0 + 0.25 * (u2 * w1), 0.25 * (u2 * w2 - wu)))
+    a0, a1, a2 = yw[0], yw[1], yw[2]
+    b0, b1, b2 = yv[0], yv[1], yv[2]
+    out_w = jnp.stack([a0 * P[0][i] + a1 * P[1][i] + a2 * P[2][i]
+                       + (b0 * Q[0][i] + b1 * Q[1][i] + b2 * Q[2][i]) for i in range(3)])
+    out_v = jnp.stack([b0 + b1 * (-h2) + b2 * h1,
+                       b0 * h2 + b1 + b2 * (-h0),
+                       b0 * (-h1) + b1 * h0 + b2])
+    return out_w, out_v
 
 
 def _coad(R, p, mw, mv):
@@ -169,11 +192,15 @@ def _coad(R, p, mw, mv):
     return _rtvec(R, mw + _cross(mv, p)), _rtvec(R, mv)
 
 
-def _barrier(x, one):
-    """``x`` divided by the traced ``one = 1``: a division is an operation the compiler does
-    not duplicate, so ``x`` is computed once here and stored. Without it every component that
-    uses a shared intermediate recomputes it inside its own loop (several times the work)."""
-    return jax.tree_util.tree_map(lambda y: y / one, x)
+def _store(x):
+    """``x``, computed once and stored: each array as the sum of ``[x, 0]`` over a new leading
+    axis (exactly ``x``; ``-0`` becomes ``+0``). XLA's CPU fusion copies a cheap elementwise
+    producer into every consumer loop, so without this each component that uses a shared
+    intermediate recomputes it inside its own loop (several times the work); a reduction is not
+    duplicated, and it costs one addition per element. (The first version divided by a traced
+    ``1``, also not duplicated but a division per element, about six times an addition here:
+    the step was 4% slower.)"""
+    return jax.tree_util.tree_map(lambda y: jnp.sum(jnp.stack([y, jnp.zeros_like(y)]), axis=0), x)
 
 
 def _split(g):
@@ -202,13 +229,13 @@ def _vmax(*vs):
     return out
 
 
-def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, one, newton_steps):
+def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_steps):
     """Solve the local equations ``E = μ(ξ)/Δt + k - d = 0`` of the nodes at once (the module
     docstring): ``k = (kw, kv)``, the translational ``d = dgv`` (``g^{-1} D_g`` of the density,
     whose rotational part is zero for the beam), all ``(3, n)``; ``scale_k``, ``scale_kw``:
     ``(n,)``, the scales of ``k`` (with and without its translational rows); ``solved``: the
     nodes whose iterates the test waits for. ``μ(ξ) = (dcay^{-1}_{Δt ξ})^T Δt Δs J ξ`` with
-    ``J = diag(Jw, m I)``, ``Jw: (3, 1)`` or ``(3, n)``, ``m`` a number or ``(n,)``.
+    ``J = diag(Jw, m I)``, ``Jw: (3, 1)``, ``m`` a number.
 
     Returns ``(w, u, μ_w, μ_v, ok, rel, iterations)``: ``Δt ξ = (w, u)`` and ``μ(ξ)``, each
     ``(3, n)``, the test passed and the relative residual per node, and the iterations."""
@@ -217,8 +244,8 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, one, newto
     dts = dt * ds
     bw = (-1.0 / ds) * kw
     bv = (1.0 / ds) * (dgv - kv)
-    kw, kv, dgv, scale_k, scale_kw, bw, bv = _barrier(
-        (kw, kv, dgv, scale_k, scale_kw, bw, bv), one)
+    kw, kv, dgv, scale_k, scale_kw, bw, bv = _store(
+        (kw, kv, dgv, scale_k, scale_kw, bw, bv))
     scale_k = scale_k + _vmax(dgv)
 
     def momentum(w):
@@ -229,7 +256,7 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, one, newto
         # momentum drifts linearly)
         ww = 0.25 * _dot(w, w)
         q = 0.5 * _cross(w, bv) + (-0.25 * _dot(w, bv)) * w + ww * bv
-        return _barrier(bv - (1.0 / (1.0 + ww)) * q, one)
+        return _store(bv - (1.0 / (1.0 + ww)) * q)
 
     c = dt * dt / (4.0 * m)
 
@@ -244,7 +271,7 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, one, newto
         w = dt * omega
         p = momentum(w)
         u = (dt / m) * p
-        mu = _barrier(_dcay_inv_t(w, u, dts * Jw * omega, dts * p), one)
+        mu = _store(_dcay_inv_t(w, u, dts * Jw * omega, dts * p))
         ew = mu[0] / dt + kw
         ev = mu[1] / dt + kv - dgv
         err_w = _vmax(ew)
@@ -265,17 +292,35 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, one, newto
         (from ``(I + W/2) p = b_v``; ``P̂ x = p × x``)."""
         pi = Jw * omega
         diag = 0.25 * dt * dt * _dot(omega, pi) + c * _dot(p, p)
-        DF = (_eye(omega) * (Jw + diag)
-              + 0.5 * dt * (_hat(omega) * Jw[None] - _hat(pi))
-              + (0.5 * dt * dt * omega)[:, None] * pi[None] - (c * p)[:, None] * p[None])
+        o, q = omega, pi
+        Wo = ((None, -o[2], o[1]), (o[2], None, -o[0]), (-o[1], o[0], None))
+        Wq = ((None, -q[2], q[1]), (q[2], None, -q[0]), (-q[1], q[0], None))
+        hw = 0.5 * dt * dt * omega
+        cp = c * p
+        DF = _mat(tuple(tuple(
+            (Jw[r, 0] + diag) + hw[r] * q[r] - cp[r] * p[r] if r == i else
+            0.5 * dt * (Wo[r][i] * Jw[i, 0] - Wq[r][i]) + hw[r] * q[i] - cp[r] * p[i]
+            for i in range(3)) for r in range(3)))
         if exact:
             w = dt * omega
-            P = _eye(w) - 0.5 * _hat(w) + 0.25 * w[:, None] * w[None]
-            dp = ((0.5 * dt) / (1.0 + 0.25 * _dot(w, w))) * _matmul(P, _hat(p))
-            Gp = c * (2.0 * omega[:, None] * p[None] - _eye(omega) * _dot(p, omega)
-                      - p[:, None] * omega[None])
-            DF = DF + _matmul(Gp, _barrier(dp, one))
-        return _barrier(omega - _solve3(_barrier(DF, one), (1.0 / ds) * ew), one)
+            h = 0.5 * w
+            Wh = ((None, -h[2], h[1]), (h[2], None, -h[0]), (-h[1], h[0], None))
+            P = tuple(tuple(1.0 + 0.25 * w[r] * w[r] if r == i else
+                            -Wh[r][i] + 0.25 * w[r] * w[i] for i in range(3))
+                      for r in range(3))
+            Ph = ((None, -p[2], p[1]), (p[2], None, -p[0]), (-p[1], p[0], None))
+            sc = (0.5 * dt) / (1.0 + 0.25 * _dot(w, w))
+            dp = _mat(tuple(tuple(sc * sum(P[r][l] * Ph[l][i] for l in range(3) if l != i)
+                                  for i in range(3)) for r in range(3)))
+            dp = _store(dp)
+            po = _dot(p, omega)
+            Gp = tuple(tuple(c * (2.0 * omega[r] * p[i] - po - p[r] * omega[i]) if r == i
+                             else c * (2.0 * omega[r] * p[i] - p[r] * omega[i])
+                             for i in range(3)) for r in range(3))
+            DF = DF + _mat(tuple(tuple(Gp[r][0] * dp[0, i] + Gp[r][1] * dp[1, i]
+                                       + Gp[r][2] * dp[2, i] for i in range(3))
+                                 for r in range(3)))
+        return _store(omega - _solve3(_store(DF), (1.0 / ds) * ew))
 
     def bound(scale):
         """The residuals allowed, ``(rtol + 8ε)`` times each scale (``8ε``: the rounding of
@@ -289,8 +334,11 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, one, newto
     # (J_ω + (Δt²/4m)(|b_v|² I - b_v b_v^T)) ω = b_w; the p-terms are not small, they are
     # of relative size Δt² m |v|²/(4 |J_ω|): 2e-3 at 1 m/s, 0.1 at the 7 m/s of the whip
     # of benchmarks/pyelastica_cantilever.py
-    M0 = _eye(bw) * (Jw + c * _dot(bv, bv)) - (c * bv)[:, None] * bv[None]
-    omega = _barrier(_solve3(_barrier(M0, one), bw), one)
+    bb = c * _dot(bv, bv)
+    cb = c * bv
+    M0 = _mat(tuple(tuple((Jw[r, 0] + bb) - cb[r] * bv[r] if r == i else -(cb[r] * bv[i])
+                          for i in range(3)) for r in range(3)))
+    omega = _store(_solve3(_store(M0), bw))
     state0 = evaluate(omega)
     for _ in range(newton_steps):
         omega = newton(omega, state0[0], state0[4])
@@ -349,25 +397,26 @@ class CayleyBeamStep:
         Cv = jnp.asarray(self.stiffness[3:])[:, None]
         e3 = jnp.asarray([0.0, 0.0, 1.0])[:, None]
 
-        one = 1.0 + 0.0 * state.m_prev[0, 0]   # 1, but not a constant of the compiler
         R, x = _split(state.g_cur)
         if plan.right_natural:
-            # (4.8) for the beam: η_{A-1} = E6, so g_A = g_{A-1} cay(Δs E6)
+            # (4.8) for the beam: η_{A-1} = E6, so g_A = g_{A-1} cay(Δs E6); only the last
+            # segment sees the new end (the other nodes are read from the level as given)
             last = R[..., A - 1 : A]
-            R = jnp.concatenate([R[..., :A], _orthonormalize(_barrier(last, one))], axis=-1)
-            x = jnp.concatenate([x[:, :A], x[:, A - 1 : A] + ds * last[:, 2]], axis=-1)
-            R, x = _barrier((R, x), one)
+            R_end, x_end = _store((_orthonormalize(_store(last)),
+                                     x[:, A - 1 : A] + ds * last[:, 2]))
+            R = jnp.concatenate([R[..., :A], R_end], axis=-1)
+            x = jnp.concatenate([x[:, :A], x_end], axis=-1)
         R0, R1, x0, x1 = R[..., :-1], R[..., 1:], x[:, :-1], x[:, 1:]
 
         # strains of the level and the stress momenta λ = (dcay^{-1}_{Δs η})^T D_η l̄
         Rrel = _rtmul(R0, R1)
         prel = _rtvec(R0, x1 - x0)
         ws, us = _cay_inv(Rrel, prel)
-        Rrel, prel, ws, us = _barrier((Rrel, prel, ws, us), one)
+        Rrel, prel, ws, us = _store((Rrel, prel, ws, us))
         yw = -dt * Cw * ws
         yv = -dts * Cv * (us / ds - e3)
-        lw, lv = _barrier(_dcay_inv_t(ws, us, yw, yv), one)
-        tw, tv = _barrier(_coad(Rrel, prel, lw, lv), one)       # Ad*_{τ(Δs η_a)} λ_a
+        lw, lv = _store(_dcay_inv_t(ws, us, yw, yv))
+        tw, tv = _store(_coad(Rrel, prel, lw, lv))       # Ad*_{τ(Δs η_a)} λ_a
         tw_b, tv_b = _shift(tw), _shift(tv)                # the a-1 term
         m_prev = state.m_prev.T
         mw_prev, mv_prev = m_prev[:3], m_prev[3:]
@@ -388,7 +437,7 @@ class CayleyBeamStep:
         # g_0^{j+1} below): its iterate must not hold the iteration up
         solved = jnp.arange(A) >= (0 if plan.left_natural else 1)
         w, u, muw, muv, ok, rel, its = _local_solve(plan, Jw, m, kw, kv, dgv, scale_k,
-                                                    scale_kw, solved, one, self.newton_steps)
+                                                    scale_kw, solved, self.newton_steps)
         if not plan.left_natural:
             # the prescribed node 0: ξ_0 from the given g_0^{j+1}, μ_0 computed from it
             Rl, xl = _split(left_vals[j + 1][None])
@@ -401,10 +450,10 @@ class CayleyBeamStep:
 
             w, u, muw, muv = first(w0, w), first(u0, u), first(mw0, muw), first(mv0, muv)
             ok, rel = ok.at[0].set(True), rel.at[0].set(0.0)
-        Rc, pc = _barrier(_cay(w, u), one)
+        Rc, pc = _store(_cay(w, u))
         mw_new, mv_new = _coad(Rc, pc, muw, muv)
-        R_next, x_next = _barrier((_orthonormalize(_barrier(_matmul(R0, Rc), one)),
-                                   x0 + _matvec(R0, pc)), one)
+        R_next, x_next = _store((_orthonormalize(_store(_matmul(R0, Rc))),
+                                   x0 + _matvec(R0, pc)))
         if plan.right_natural:
             Rn, xn = R_next[..., A - 1 :], x_next[:, A - 1 :]
             Re, pe = Rrel[..., A - 1 :], prel[:, A - 1 :]
