@@ -72,9 +72,11 @@ class MarchTable(_Table):
 
 class BeamMarchTable(MarchTable):
     """The beam's march: as :class:`MarchTable`, and ``local_solve``: ``"closed-form"`` for the
-    beam's closed-form local solve of triangle time stepping with the Cayley map
-    (:class:`msvi.models.beam.cayley_step.CayleyBeamStep`, the same equations, several times
-    faster), ``"generic"`` for the Newton solve with automatic differentiation."""
+    beam's closed-form local solve of time stepping with the Cayley map on triangles
+    (:class:`msvi.models.beam.cayley_step.CayleyBeamStep`) or trapezoidal rectangles
+    (:class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`), the same
+    equations, several times faster; ``"generic"`` for the Newton solve with automatic
+    differentiation."""
 
     local_solve: Literal["generic", "closed-form"] = "generic"
 

@@ -29,7 +29,9 @@ def test_local_solve_key_of_the_beam_march():
     spec["march"]["local_solve"] = "closed-form"
     assert build(spec).options["closed_form"] is True
     spec["quadrature"] = "trapezoidal"
-    with pytest.raises(ValueError, match="quadrature 'trapezoidal'"):
+    assert build(spec).options["closed_form"] is True
+    spec["quadrature"] = "midpoint"
+    with pytest.raises(ValueError, match="quadrature 'midpoint'"):
         build(spec)
     space = copy.deepcopy(SPECS["seed-beam"])
     space["march"]["local_solve"] = "closed-form"
@@ -47,7 +49,8 @@ def test_closed_form_step_needs_the_translational_inertia_rho_A():
 
 
 @pytest.mark.parametrize("kwargs", [{"retraction": Exponential(se3)},
-                                    {"quadrature": "trapezoidal"}])
+                                    {"retraction": Exponential(se3), "quadrature": "trapezoidal"},
+                                    {"quadrature": "midpoint"}])
 def test_closed_form_is_refused_for_a_density_without_one(kwargs):
     beam = Beam(Material.rubber(), CrossSection.square(0.01), **kwargs)
     grid = Grid(N=4, A=4, dt=1e-4, ds=0.2)

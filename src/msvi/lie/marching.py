@@ -394,22 +394,23 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
 
     ``closed_form=True``: use the density's ``closed_form_step``, the same equations with the
     local solve written out (e.g. the beam's
-    :class:`~msvi.models.beam.cayley_step.CayleyBeamStep`, several times faster; a
-    ``ValueError`` for a density without one); the levels agree with the generic Newton solve
+    :class:`~msvi.models.beam.cayley_step.CayleyBeamStep` on triangles and
+    :class:`~msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep` on trapezoidal
+    rectangles, several times faster; a ``ValueError`` for a density without one); the levels agree with the generic Newton solve
     to the solve's tolerance, and the momentum maps are conserved to a few ε per step, not
     quite as tightly as by the generic solve (see docs/performance.md). Default: the generic
     solve with automatic differentiation.
     """
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
-                         f"closed_form_step (the beam's triangle cells with the Cayley map have "
-                         f"one); use closed_form=False")
+                         f"closed_form_step (the beam's triangle and trapezoidal cells with the "
+                         f"Cayley map have one); use closed_form=False")
     if _is_rectangle(lagrangian):
         from .rectangle_marching import rectangle_time_stepping
         extra = {} if resume is None else {"resume": resume}
         return rectangle_time_stepping(lagrangian, grid, g0, g1, left=left, right=right,
                                        rtol=rtol, max_iter=max_iter, chunk=chunk,
-                                       on_chunk=on_chunk, **extra)
+                                       on_chunk=on_chunk, closed_form=closed_form, **extra)
     g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                              as_condition(right, "a=A"), rtol, max_iter, chunk,
                              node_of=lambda j, a: (j, a), level_name="level",

@@ -98,6 +98,13 @@ class LieRectangleLagrangian(OnGroup):
         quadrature: ``"trapezoidal"`` or ``"midpoint"``.
         invariant: whether ``l`` does not depend on ``g`` (then ``d_pq = 0``).
         name: a label.
+        closed_form_step: optionally, the time step of the trapezoidal rectangle march for
+            this density with its local solve written out (e.g.
+            :class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`): a callable
+            with the contract of ``msvi.lie.rectangle_marching._step``, used by
+            :func:`~msvi.lie.rectangle_marching.rectangle_time_stepping` with
+            ``closed_form=True``. It must solve the same rows as the generic step; only the
+            trapezoidal quadrature takes one.
 
     ``split`` (detected): whether ``∂²l/∂ξ∂η = 0``.
 
@@ -109,6 +116,7 @@ class LieRectangleLagrangian(OnGroup):
     quadrature: str = "trapezoidal"
     invariant: bool = False
     name: str = "lie rectangle density"
+    closed_form_step: Callable | None = None
 
     cell = RECTANGLE
 
@@ -120,6 +128,9 @@ class LieRectangleLagrangian(OnGroup):
         if self.quadrature not in QUADRATURES:
             raise ValueError(f"unknown rectangle quadrature {self.quadrature!r}; use one of "
                              f"{QUADRATURES}")
+        if self.closed_form_step is not None and self.quadrature != "trapezoidal":
+            raise ValueError(f"a closed_form_step is a step of the trapezoidal march; got one "
+                             f"for the quadrature {self.quadrature!r}")
         n, d = self.matrix_size, self.dim
         args = (jax.ShapeDtypeStruct((n, n), jnp.float64), jax.ShapeDtypeStruct((d,), jnp.float64),
                 jax.ShapeDtypeStruct((d,), jnp.float64))

@@ -79,6 +79,7 @@ class _Plan:
     right_natural: bool
     rtol: float
     max_iter: int
+    closed_form: bool = False
 
     @property
     def local(self) -> bool:
@@ -432,6 +433,8 @@ def _banded_level(plan: _Plan):
 
 
 def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
+    if plan.closed_form:
+        return plan.lagrangian.closed_form_step(plan, state, j, left_vals, right_vals)
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
     dt, A = grid.dt, grid.A
@@ -474,13 +477,13 @@ def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
 
 def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
            node_of, level_name, on_chunk=None, resume: RectangleMarchState | None = None,
-           direction: str = "time"):
+           direction: str = "time", closed_form: bool = False):
     n = lag.matrix_size
     g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
     if resume is not None:
         _check_resume(resume, lag, grid, direction, g0, g1)
     plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
-                 int(max_iter))
+                 int(max_iter), bool(closed_form))
     lv = jnp.asarray(_side_values(lag, grid, left, "first"))
     rv = jnp.asarray(_side_values(lag, grid, right, "last"))
     N = grid.N
@@ -533,7 +536,8 @@ def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, m
 def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,
                             left="natural", right="natural", rtol: float = 1e-12,
                             max_iter: int = 25, chunk: int = 256, on_chunk=None,
-                            resume: RectangleMarchState | None = None) -> Solution:
+                            resume: RectangleMarchState | None = None,
+                            closed_form: bool = False) -> Solution:
     """March the rectangle DCEL in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` (zero traction of the rectangle) or prescribed group
@@ -544,11 +548,20 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
     checkpoints); ``resume=state`` continues the march from such a state (same lagrangian,
     grid, data, sides and ``chunk``) and ends bit for bit where the uninterrupted march ends.
     A state of another quadrature, direction or grid, or with other first levels, is refused
-    with a ``ValueError``."""
+    with a ``ValueError``.
+
+    ``closed_form=True``: use the density's ``closed_form_step``, the same rows with the local
+    solve written out (the beam's trapezoidal cells with the Cayley map:
+    :class:`~msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`); the levels agree
+    with the generic solve to its tolerance. A ``ValueError`` for a density without one."""
+    if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
+        raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
+                         f"closed_form_step (the beam's trapezoidal rectangles with the Cayley "
+                         f"map have one); use closed_form=False")
     g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                              as_condition(right, "a=A"), rtol, max_iter, chunk,
                              node_of=lambda j, a: (j, a), level_name="level", on_chunk=on_chunk,
-                             resume=resume, direction="time")
+                             resume=resume, direction="time", closed_form=closed_form)
     return Solution(g, grid, f"lie time stepping ({lagrangian.quadrature} rectangles)", res, its,
                     info={"xi": xi})
 

@@ -31,6 +31,7 @@ from ...lie.lagrangian import LieLagrangian
 from ...lie.rectangle import LieRectangleLagrangian
 from .cayley_step import CayleyBeamStep
 from .section import CrossSection, Material
+from .trapezoidal_step import CayleyTrapezoidalBeamStep
 
 __all__ = ["Beam", "E6", "QUADRATURES"]
 
@@ -111,19 +112,22 @@ class Beam:
         :class:`~msvi.lie.rectangle.LieRectangleLagrangian` (built once, so that compiled
         solvers are reused)."""
         invariant = not any(self.gravity)
+        constants = (tuple(float(x) for x in self.inertia),
+                     tuple(float(x) for x in self.stiffness), self.gravity,
+                     float(self.material.rho * self.section.A))
+        cayley = isinstance(self.retraction, Cayley)
         if self.quadrature != "triangle":
-            return LieRectangleLagrangian(self.continuous, self.retraction, self.quadrature,
-                                          invariant=invariant,
-                                          name=f"{self.name} {self.quadrature}")
+            trapezoidal = self.quadrature == "trapezoidal"
+            return LieRectangleLagrangian(
+                self.continuous, self.retraction, self.quadrature, invariant=invariant,
+                name=f"{self.name} {self.quadrature}",
+                closed_form_step=CayleyTrapezoidalBeamStep(*constants)
+                if cayley and trapezoidal else None)
 
         def density(g, xi, eta, dt, ds):
             return dt * ds * (self.kinetic(xi) - self.strain_energy(eta) - self.potential(g))
 
-        step = None
-        if isinstance(self.retraction, Cayley):
-            step = CayleyBeamStep(tuple(float(x) for x in self.inertia),
-                                  tuple(float(x) for x in self.stiffness), self.gravity,
-                                  float(self.material.rho * self.section.A))
+        step = CayleyBeamStep(*constants) if cayley else None
         return LieLagrangian(density, self.retraction, invariant=invariant,
                              name=f"beam({self.material.name}, {self.section.name})",
                              closed_form_step=step)

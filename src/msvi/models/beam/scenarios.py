@@ -179,10 +179,10 @@ def build(spec: dict) -> BeamScenario:
         raise ValueError(f"march.local_solve must be 'generic' or 'closed-form', got "
                          f"{local_solve!r}")
     if local_solve == "closed-form":
-        if (direction != "time" or quadrature != "triangle"
+        if (direction != "time" or quadrature not in ("triangle", "trapezoidal")
                 or getattr(beam.lagrangian, "closed_form_step", None) is None):
-            raise ValueError("march.local_solve = 'closed-form' is the triangle time step with "
-                             "the Cayley map; got direction "
+            raise ValueError("march.local_solve = 'closed-form' is the time step of the "
+                             "triangle or trapezoidal cells with the Cayley map; got direction "
                              f"{direction!r}, quadrature {quadrature!r}, retraction {name!r}")
         march["closed_form"] = True
     sides = spec.get("sides", {})
