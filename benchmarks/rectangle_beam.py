@@ -5,7 +5,9 @@
 1. The free rubber beam (the ``free-beam`` scenario, 0.8 m, 1 cm square) at 160 elements,
    curvature 0.3/m, ``Δt = min(1e-4, Δs/(2c))``: the wall time of a time step after compilation for the
    triangle, trapezoidal and midpoint cells, and the ratio to the triangle (the generic local
-   solve, as the rectangle cells use; and the beam's closed-form triangle step).
+   solve, as the rectangle cells use; and the beam's closed-form triangle step), with the
+   closed-form local solves of the triangle and trapezoidal cells (``cayley_step``,
+   ``trapezoidal_step``).
 2. The steel cantilever of ``docs/beam_vibration.md``: for ``A = 20, 40, 80`` the error of the
    first bending frequency against Timoshenko (from the linearized scheme,
    ``msvi.models.beam.vibration.convergence_study`` at the same ``Δt``) and the measured
@@ -16,7 +18,8 @@
    stable at any Courant number) at the multiples ``--midpoint-dt`` of it (default 1, 10,
    100, 1000). Printed: ``Δt``, the Courant number ``c Δt/Δs``, residual evaluations per
    step, error, µs per step, seconds per period, and error x seconds (lower is better);
-   figure ``rectangle_benchmark.png`` (error against wall time per period).
+   figure ``rectangle_benchmark.png`` (error against wall time per period). The
+   trapezoidal cell runs with both local solves (the generic one and the closed form).
 
     python benchmarks/rectangle_beam.py --parts accuracy --steps 100 --repeat 2 \
         --midpoint-dt 1 10 100 1000 --out /tmp
@@ -27,6 +30,7 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import functools
 import time
 from pathlib import Path
 
@@ -54,7 +58,10 @@ def per_step(run, steps, repeat):
 
 
 def free_beam(steps, repeat, A=160):
-    out = {}
+    """µs per step of each cell (and closed-form local solve) on the free beam, the runs of
+    the cases alternated repeat by repeat (best of ``repeat`` each, after a compiling run), so
+    that a slow spell of the machine touches every case alike."""
+    runs = {}
     for cell in CELLS:
         spec = copy.deepcopy(SPECS["free-beam"])
         spec["quadrature"] = cell
@@ -63,17 +70,27 @@ def free_beam(steps, repeat, A=160):
         ds = 0.8 / A
         dt = min(1e-4, 0.5 * ds / scenario.beam.wave_speeds["axial"])
         case = dataclasses.replace(scenario, grid=Grid(N=steps, A=A, dt=dt, ds=ds))
-        out[cell] = per_step(lambda: case.run(rtol=RTOL[cell]), steps, repeat)
-        if cell == "triangle":
-            # the beam's closed-form local solve of the same triangle step (cayley_step)
-            out["triangle, closed form"] = per_step(
-                lambda: case.run(rtol=RTOL[cell], closed_form=True), steps, repeat)
-    return out
+        runs[cell] = functools.partial(case.run, rtol=RTOL[cell])
+        if cell != "midpoint":
+            # the beam's closed-form local solve of the same step (cayley_step for the
+            # triangle, trapezoidal_step for the trapezoidal rectangle)
+            runs[f"{cell}, closed form"] = functools.partial(case.run, rtol=RTOL[cell],
+                                                             closed_form=True)
+    for run in runs.values():
+        run()  # compile
+    best = dict.fromkeys(runs, np.inf)
+    for _ in range(repeat):
+        for name, run in runs.items():
+            start = time.perf_counter()
+            run()
+            best[name] = min(best[name], time.perf_counter() - start)
+    return {name: t / steps for name, t in best.items()}
 
 
-def _cantilever_step(beam, A, dt, steps, repeat, cell):
+def _cantilever_step(beam, A, dt, steps, repeat, cell, closed_form=False):
     """Wall time of one step of the cantilever march (clamped at s = 0, natural at s = L),
-    after compilation; raises NewtonError if the march fails."""
+    after compilation (with the closed-form local solve if ``closed_form``); raises
+    NewtonError if the march fails."""
     ds = 0.8 / A
     grid = Grid(N=steps, A=A, dt=dt, ds=ds)
     g0 = straight(grid)
@@ -82,7 +99,8 @@ def _cantilever_step(beam, A, dt, steps, repeat, cell):
     g1[0] = g0[0]
 
     def run():
-        return lie_time_stepping(beam.lagrangian, grid, g0, g1, left=g0[0], rtol=RTOL[cell])
+        return lie_time_stepping(beam.lagrangian, grid, g0, g1, left=g0[0], rtol=RTOL[cell],
+                                 closed_form=closed_form)
 
     return per_step(run, steps, repeat), run
 
@@ -103,15 +121,17 @@ def cantilever(steps, repeat, As=(20, 40, 80), midpoint_factors=(1.0, 10.0, 100.
             for i, A in enumerate(As):
                 ds = 0.8 / A
                 dt = float(st["dt"][i])
-                try:
-                    step, run = _cantilever_step(beam, A, dt, steps, repeat, cell)
-                except NewtonError as err:
-                    print(f"  {cell} A = {A}, dt = {dt:.3g}: the march fails: {err}")
-                    continue
-                evaluations = float(np.mean(run().iterations))
-                period = 2 * np.pi / st["omega"][i, 0]
-                rows[cell, A, factor] = (abs(st["error"][i, 0]), step, step * period / dt, dt,
-                                         c * dt / ds, evaluations)
+                for closed in (False, True) if cell == "trapezoidal" else (False,):
+                    label = f"{cell}, closed form" if closed else cell
+                    try:
+                        step, run = _cantilever_step(beam, A, dt, steps, repeat, cell, closed)
+                    except NewtonError as err:
+                        print(f"  {label} A = {A}, dt = {dt:.3g}: the march fails: {err}")
+                        continue
+                    evaluations = float(np.mean(run().iterations))
+                    period = 2 * np.pi / st["omega"][i, 0]
+                    rows[label, A, factor] = (abs(st["error"][i, 0]), step, step * period / dt,
+                                              dt, c * dt / ds, evaluations)
     return rows
 
 
@@ -133,8 +153,8 @@ def main() -> None:
               "triangle with the generic local solve, and to the triangle with the beam's "
               "closed-form one):")
         closed = times["triangle, closed form"]
-        for cell in (*CELLS, "triangle, closed form"):
-            print(f"  {cell:21s} (rtol {1e-12:g}) {1e6 * times[cell]:9.0f} µs   ratio "
+        for cell in (*CELLS, "triangle, closed form", "trapezoidal, closed form"):
+            print(f"  {cell:24s} (rtol {1e-12:g}) {1e6 * times[cell]:9.0f} µs   ratio "
                   f"{times[cell] / times['triangle']:6.2f}   {times[cell] / closed:6.2f}")
     if "accuracy" not in args.parts:
         return
@@ -154,7 +174,8 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
-    series = [(cell, 1.0) for cell in CELLS[:2]] + [("midpoint", f) for f in args.midpoint_dt]
+    series = ([(cell, 1.0) for cell in (*CELLS[:2], "trapezoidal, closed form")]
+              + [("midpoint", f) for f in args.midpoint_dt])
     for (cell, factor), marker in zip(series, "os^vD<>ph", strict=False):
         pts = sorted((v[2], v[0], A) for (c, A, f), v in rows.items()
                      if c == cell and f == factor)
