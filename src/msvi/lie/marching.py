@@ -396,10 +396,10 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     local solve written out (e.g. the beam's
     :class:`~msvi.models.beam.cayley_step.CayleyBeamStep` on triangles and
     :class:`~msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep` on trapezoidal
-    rectangles, several times faster; a ``ValueError`` for a density without one); the levels agree with the generic Newton solve
-    to the solve's tolerance, and the momentum maps are conserved to a few ε per step, not
-    quite as tightly as by the generic solve (see docs/performance.md). Default: the generic
-    solve with automatic differentiation.
+    rectangles, several times faster; a ``ValueError`` for a density without one); the levels
+    agree with the generic Newton solve to the solve's tolerance, and the momentum maps are
+    conserved to a few ε per step, not quite as tightly as by the generic solve (see
+    docs/performance.md). Default: the generic solve with automatic differentiation.
     """
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "

@@ -30,9 +30,11 @@ is block diagonal: ``T^{00}(□_a^j)`` contains ``ξ_a`` only through ``μ_0`` (
 ``T^{01}(□_{a-1}^j)``; the strain of the new level enters only the rows of level ``j+1``. The
 trapezoidal rule is then explicit in the stiffness (Störmer-Verlet in time, with the CFL
 condition of the triangle) and the level is solved node by node by
-:func:`msvi.solvers.newton.newton_blocks`, as the triangle march does. The midpoint rule averages
-the velocities of neighbouring nodes and the strains of the two levels: a genuinely banded,
-implicit step.
+:func:`msvi.solvers.newton.newton_blocks`, as the triangle march does (or, with
+``closed_form=True``, by the density's own ``closed_form_step``: for the beam with the Cayley
+map, :class:`~msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`). The midpoint
+rule averages the velocities of neighbouring nodes and the strains of the two levels: a
+genuinely banded, implicit step.
 
 Space stepping is the same march for the transposed density and field (``t <-> s``,
 ``ξ <-> η``, :meth:`LieRectangleLagrangian.transposed`); its natural sides ``j = 0, N`` are

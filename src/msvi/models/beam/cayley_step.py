@@ -265,9 +265,9 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_ste
         equation of the generic march, ``E = μ(ξ)/Δt + k - g^{-1}D_g l̄``, with ``μ(ξ)``
         computed from ``ξ`` (the translational rows hold by the construction of ``p``, to
         rounding); per node, the two residuals of the test (module docstring), ``max|E|``
-        and ``max|E_w|``, with their scales; ``(w, u, μ)``; and ``p``. Newton's method drives this ``E`` itself to zero, so
-        the momenta carried to the next step are those of the velocities returned and the
-        momentum balance telescopes to rounding."""
+        and ``max|E_w|``, with their scales; ``(w, u, μ)``; and ``p``. Newton's method drives
+        this ``E`` itself to zero, so the momenta carried to the next step are those of the
+        velocities returned and the momentum balance telescopes to rounding."""
         w = dt * omega
         p = momentum(w)
         u = (dt / m) * p
