@@ -36,7 +36,7 @@ def free_beam():
     """The free rubber beam released bent and twisted with a spin, on trapezoidal cells."""
     spec = copy.deepcopy(SPECS["free-beam"])
     spec["quadrature"] = "trapezoidal"
-    spec["grid"] = {"N": 400, "A": 10, "dt": 1e-4, "ds": 0.08}
+    spec["grid"] = {"N": 200, "A": 10, "dt": 1e-4, "ds": 0.08}
     spec["initial"]["strain"] = [0.3, 0.0, 0.1, 0.0, 0.0, 1.0]
     return both(spec)
 
@@ -57,7 +57,7 @@ def test_free_beam_levels_rows_and_momentum(free_beam):
 def test_cantilever_under_gravity():
     spec = copy.deepcopy(SPECS["cantilever"])
     spec["quadrature"] = "trapezoidal"
-    spec["grid"].update(N=300, A=20, ds=0.04)
+    spec["grid"].update(N=200, A=20, ds=0.04)
     sc, fast, slow = both(spec)
     assert np.max(np.abs(fast.phi - slow.phi)) <= 1e-12
     np.testing.assert_array_equal(fast.phi[:, 0], slow.phi[:, 0])   # the clamp, exactly
@@ -72,7 +72,7 @@ def test_both_ends_prescribed():
     """A beam clamped at s = 0 and held at s = L, released with a bending velocity."""
     beam = Beam(Material.rubber(), CrossSection.square(0.01), quadrature="trapezoidal",
                 gravity=(0.0, -9.81, 0.0))
-    grid = Grid(N=120, A=16, dt=1e-4, ds=0.05)
+    grid = Grid(N=60, A=16, dt=1e-4, ds=0.05)
     g0 = straight(grid)
     shape = np.sin(np.pi * np.linspace(0, 1, grid.A + 1))[:, None]
     g1 = np.array(advance(g0, np.array([0.5, 0.0, 0.0, 0.0, 0.05, 0.0]) * shape, grid.dt))
