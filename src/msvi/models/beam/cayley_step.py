@@ -65,7 +65,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["CayleyBeamStep"]
+__all__ = ["BeamConstants", "CayleyBeamStep"]
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -361,16 +361,11 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_ste
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class CayleyBeamStep:
-    """The time step of the triangle march (4.7) for the beam density (5.1) with the Cayley
-    map, with the local solve in closed form (see the module docstring).
-
-    ``inertia``, ``stiffness``: the diagonals of ``J`` and ``C`` (the translational part of
-    ``J`` must be ``ρA (1, 1, 1)``); ``gravity``: the gravitational acceleration;
-    ``line_density``: ``ρA``. Called by :func:`msvi.lie.marching.lie_time_stepping` with
-    ``closed_form=True`` in place of its generic step (the beam's density carries it as
-    ``LieLagrangian.closed_form_step``).
-    """
+class BeamConstants:
+    """The constants of a closed-form beam step: ``inertia``, ``stiffness``: the diagonals of
+    ``J`` and ``C`` (the translational part of ``J`` must be ``ρA (1, 1, 1)``); ``gravity``:
+    the gravitational acceleration; ``line_density``: ``ρA``; ``newton_steps``: the
+    corrections always made before the convergence test."""
 
     inertia: tuple[float, ...]
     stiffness: tuple[float, ...]
@@ -383,6 +378,16 @@ class CayleyBeamStep:
         if not (mass[0] == mass[1] == mass[2] == self.line_density):
             raise ValueError(f"the closed-form beam step needs J = diag(J_w, rho A I); got the "
                              f"translational inertia {mass} and rho A = {self.line_density}")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class CayleyBeamStep(BeamConstants):
+    """The time step of the triangle march (4.7) for the beam density (5.1) with the Cayley
+    map, with the local solve in closed form (see the module docstring); the constants of
+    :class:`BeamConstants`. Called by :func:`msvi.lie.marching.lie_time_stepping` with
+    ``closed_form=True`` in place of its generic step (the beam's density carries it as
+    ``LieLagrangian.closed_form_step``).
+    """
 
     def __call__(self, plan, state, j, left_vals, right_vals):
         """One step of the march: the same contract as ``msvi.lie.marching._step``."""

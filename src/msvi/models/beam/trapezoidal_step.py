@@ -46,6 +46,7 @@ import dataclasses
 import jax.numpy as jnp
 
 from .cayley_step import (
+    BeamConstants,
     _cay,
     _cay_inv,
     _coad,
@@ -76,29 +77,14 @@ def _after(v):
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class CayleyTrapezoidalBeamStep:
+class CayleyTrapezoidalBeamStep(BeamConstants):
     """The time step of the trapezoidal rectangle march for the beam density (5.1) with the
-    Cayley map, with the local solve in closed form (see the module docstring).
-
-    ``inertia``, ``stiffness``: the diagonals of ``J`` and ``C`` (the translational part of
-    ``J`` must be ``ρA (1, 1, 1)``); ``gravity``: the gravitational acceleration;
-    ``line_density``: ``ρA``. Called by
+    Cayley map, with the local solve in closed form (see the module docstring); the constants
+    of :class:`~msvi.models.beam.cayley_step.BeamConstants`. Called by
     :func:`msvi.lie.rectangle_marching.rectangle_time_stepping` with ``closed_form=True`` in
     place of its generic step (the beam's trapezoidal density carries it as
     ``LieRectangleLagrangian.closed_form_step``).
     """
-
-    inertia: tuple[float, ...]
-    stiffness: tuple[float, ...]
-    gravity: tuple[float, float, float]
-    line_density: float
-    newton_steps: int = 1
-
-    def __post_init__(self) -> None:
-        mass = self.inertia[3:]
-        if not (mass[0] == mass[1] == mass[2] == self.line_density):
-            raise ValueError(f"the closed-form beam step needs J = diag(J_w, rho A I); got the "
-                             f"translational inertia {mass} and rho A = {self.line_density}")
 
     def _stress(self, plan, R, x):
         """The stress momenta ``λ_a`` (weight ``Δt Δs/2``) of the level ``(R, x)`` and
@@ -128,7 +114,8 @@ class CayleyTrapezoidalBeamStep:
 
     def __call__(self, plan, state, j, left_vals, right_vals):
         """One step of the march: the same contract as ``msvi.lie.rectangle_marching._step``."""
-        from ...lie.rectangle_marching import _State  # the march's own state (lower layer)
+        # the march's own state (a lower layer)
+        from ...lie.rectangle_marching import _State
 
         grid = plan.grid
         dt, ds, A = grid.dt, grid.ds, grid.A
