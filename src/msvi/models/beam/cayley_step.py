@@ -65,7 +65,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["BeamConstants", "CayleyBeamStep"]
+__all__ = ["BeamConstants", "CayleyBeamStep", "stress_momenta"]
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -227,6 +227,26 @@ def _vmax(*vs):
         for x in v:
             out = jnp.abs(x) if out is None else jnp.maximum(out, jnp.abs(x))
     return out
+
+
+def stress_momenta(R, x, stiffness, dt, ds, weight):
+    """The relative elements ``(R_rel, p_rel) = g_a^{-1} g_{a+1}`` of a level ``(R, x)``
+    (``(3, 3, n)``, ``(3, n)``), the stress momenta ``λ_a = (dcay^{-1}_{Δs η_a})^T D_η l̄`` of
+    its edges for the strain term ``weight Δt Δs Φ(η)`` (1 for the triangle, 1/2 for an edge
+    of a trapezoidal cell) and ``Ad*_{τ(Δs η_a)} λ_a``, on the edges ``a = 0..n-2``:
+    ``(R_rel, p_rel, (λ_w, λ_v), (t_w, t_v))``."""
+    Cw = jnp.asarray(stiffness[:3])[:, None]
+    Cv = jnp.asarray(stiffness[3:])[:, None]
+    e3 = jnp.asarray([0.0, 0.0, 1.0])[:, None]
+    R0, R1, x0, x1 = R[..., :-1], R[..., 1:], x[:, :-1], x[:, 1:]
+    Rrel = _rtmul(R0, R1)
+    prel = _rtvec(R0, x1 - x0)
+    ws, us = _cay_inv(Rrel, prel)
+    Rrel, prel, ws, us = _store((Rrel, prel, ws, us))
+    yw = (-weight * dt) * Cw * ws
+    yv = (-weight * dt * ds) * Cv * (us / ds - e3)
+    lw, lv = _store(_dcay_inv_t(ws, us, yw, yv))
+    return Rrel, prel, (lw, lv), _store(_coad(Rrel, prel, lw, lv))
 
 
 def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_steps):
@@ -398,9 +418,6 @@ class CayleyBeamStep(BeamConstants):
         dts = dt * ds
         m = self.line_density
         Jw = jnp.asarray(self.inertia[:3])[:, None]
-        Cw = jnp.asarray(self.stiffness[:3])[:, None]
-        Cv = jnp.asarray(self.stiffness[3:])[:, None]
-        e3 = jnp.asarray([0.0, 0.0, 1.0])[:, None]
 
         R, x = _split(state.g_cur)
         if plan.right_natural:
@@ -408,20 +425,13 @@ class CayleyBeamStep(BeamConstants):
             # segment sees the new end (the other nodes are read from the level as given)
             last = R[..., A - 1 : A]
             R_end, x_end = _store((_orthonormalize(_store(last)),
-                                     x[:, A - 1 : A] + ds * last[:, 2]))
+                                   x[:, A - 1 : A] + ds * last[:, 2]))
             R = jnp.concatenate([R[..., :A], R_end], axis=-1)
             x = jnp.concatenate([x[:, :A], x_end], axis=-1)
-        R0, R1, x0, x1 = R[..., :-1], R[..., 1:], x[:, :-1], x[:, 1:]
+        R0, x0 = R[..., :-1], x[:, :-1]
 
         # strains of the level and the stress momenta λ = (dcay^{-1}_{Δs η})^T D_η l̄
-        Rrel = _rtmul(R0, R1)
-        prel = _rtvec(R0, x1 - x0)
-        ws, us = _cay_inv(Rrel, prel)
-        Rrel, prel, ws, us = _store((Rrel, prel, ws, us))
-        yw = -dt * Cw * ws
-        yv = -dts * Cv * (us / ds - e3)
-        lw, lv = _store(_dcay_inv_t(ws, us, yw, yv))
-        tw, tv = _store(_coad(Rrel, prel, lw, lv))       # Ad*_{τ(Δs η_a)} λ_a
+        Rrel, prel, (lw, lv), (tw, tv) = stress_momenta(R, x, self.stiffness, dt, ds, 1.0)
         tw_b, tv_b = _shift(tw), _shift(tv)                # the a-1 term
         m_prev = state.m_prev.T
         mw_prev, mv_prev = m_prev[:3], m_prev[3:]

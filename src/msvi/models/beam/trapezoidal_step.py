@@ -61,6 +61,7 @@ from .cayley_step import (
     _split,
     _store,
     _vmax,
+    stress_momenta,
 )
 
 __all__ = ["CayleyTrapezoidalBeamStep"]
@@ -86,24 +87,6 @@ class CayleyTrapezoidalBeamStep(BeamConstants):
     ``LieRectangleLagrangian.closed_form_step``).
     """
 
-    def _stress(self, plan, R, x):
-        """The stress momenta ``λ_a`` (weight ``Δt Δs/2``) of the level ``(R, x)`` and
-        ``Ad*_{τ(Δs η_a)} λ_a``, on the edges ``a = 0..A-1``: ``((λ_w, λ_v), (t_w, t_v))``."""
-        grid = plan.grid
-        dt, ds = grid.dt, grid.ds
-        Cw = jnp.asarray(self.stiffness[:3])[:, None]
-        Cv = jnp.asarray(self.stiffness[3:])[:, None]
-        e3 = jnp.asarray([0.0, 0.0, 1.0])[:, None]
-        R0, R1, x0, x1 = R[..., :-1], R[..., 1:], x[:, :-1], x[:, 1:]
-        Rrel = _rtmul(R0, R1)
-        prel = _rtvec(R0, x1 - x0)
-        ws, us = _cay_inv(Rrel, prel)
-        Rrel, prel, ws, us = _store((Rrel, prel, ws, us))
-        yw = (-0.5 * dt) * Cw * ws
-        yv = (-0.5 * dt * ds) * Cv * (us / ds - e3)
-        lw, lv = _store(_dcay_inv_t(ws, us, yw, yv))
-        return (lw, lv), _store(_coad(Rrel, prel, lw, lv))
-
     def _gravity(self, plan, R):
         """``(Δt Δs/2) g^{-1} D_g(-Π)``, translational part, at the nodes of ``R``."""
         grid = plan.grid
@@ -128,7 +111,7 @@ class CayleyTrapezoidalBeamStep(BeamConstants):
         R, x = _split(state.g)
 
         # the rows' known part K_a + L_a, and the scales of its terms
-        (lw, lv), (tw, tv) = self._stress(plan, R, x)
+        _, _, (lw, lv), (tw, tv) = stress_momenta(R, x, self.stiffness, dt, ds, 0.5)
         known = state.known.T
         known_scale = state.known_scale.T
         level_w = (_before(tw) - _after(lw)) / ds
@@ -146,28 +129,32 @@ class CayleyTrapezoidalBeamStep(BeamConstants):
         w, u, muw, muv, ok, rel, its = _local_solve(plan, Jw, m, kw, kv, dgv, scale_k,
                                                     scale_kw, ~fixed, self.newton_steps)
 
-        # prescribed nodes: ξ from the given element, which the new level takes exactly
-        Rb, xb = _split(jnp.stack([left_vals[j + 1], right_vals[j + 1]]))
-        Rb = jnp.where((nodes == 0)[None, None], Rb[..., :1], Rb[..., 1:])
-        xb = jnp.where((nodes == 0)[None], xb[:, :1], xb[:, 1:])
-        wb, ub = _cay_inv(_rtmul(R, Rb), _rtvec(R, xb - x))
-        mwb, mvb = _dcay_inv_t(wb, ub, ds * Jw * wb, (ds * m) * ub)
-        fix = fixed[None]
-        w, u = jnp.where(fix, wb, w), jnp.where(fix, ub, u)
-        muw, muv = jnp.where(fix, mwb, muw), jnp.where(fix, mvb, muv)
-        ok, rel = ok | fixed, jnp.where(fixed, 0.0, rel)
+        prescribed = not (plan.left_natural and plan.right_natural)
+        if prescribed:
+            # prescribed nodes: ξ from the given element, which the new level takes exactly
+            Rb, xb = _split(jnp.stack([left_vals[j + 1], right_vals[j + 1]]))
+            Rb = jnp.where((nodes == 0)[None, None], Rb[..., :1], Rb[..., 1:])
+            xb = jnp.where((nodes == 0)[None], xb[:, :1], xb[:, 1:])
+            wb, ub = _cay_inv(_rtmul(R, Rb), _rtvec(R, xb - x))
+            mwb, mvb = _dcay_inv_t(wb, ub, ds * Jw * wb, (ds * m) * ub)
+            fix = fixed[None]
+            w, u = jnp.where(fix, wb, w), jnp.where(fix, ub, u)
+            muw, muv = jnp.where(fix, mwb, muw), jnp.where(fix, mvb, muv)
+            ok, rel = ok | fixed, jnp.where(fixed, 0.0, rel)
 
         Rc, pc = _store(_cay(w, u))
         R_next = _orthonormalize(_store(_matmul(R, Rc)))
         x_next = x + _matvec(R, pc)
-        R_next = jnp.where(fix[None], Rb, R_next)
-        x_next = jnp.where(fix, xb, x_next)
+        if prescribed:
+            R_next = jnp.where(fix[None], Rb, R_next)
+            x_next = jnp.where(fix, xb, x_next)
         R_next, x_next = _store((R_next, x_next))
 
         # the partials of the new strip's upper corners, carried to the next step
         amw, amv = _coad(Rc, pc, muw, muv)
         dup = self._gravity(plan, R_next)
-        (lw1, lv1), (tw1, tv1) = self._stress(plan, R_next, x_next)
+        _, _, (lw1, lv1), (tw1, tv1) = stress_momenta(R_next, x_next, self.stiffness, dt, ds,
+                                                       0.5)
         up_w = c * (amw / dt) + (_before(tw1) - _after(lw1)) / ds
         up_v = c * (amv / dt + dup) + (_before(tv1) - _after(lv1)) / ds
         up_sw = c * (jnp.abs(amw) / dt) + (_before(jnp.abs(tw1)) + _after(jnp.abs(lw1))) / ds
