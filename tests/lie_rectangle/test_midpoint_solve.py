@@ -96,6 +96,32 @@ def test_chord_iteration_refreshes_a_jacobian_that_stops_contracting():
         assert float(jnp.max(jnp.abs(kept.z - fresh.z))) <= 1e-12
 
 
+def test_chord_iteration_reuses_a_given_jacobian():
+    """A factored Jacobian of an earlier solve is used as given (``refactor=False``) while it
+    contracts, and refreshed when it does not; ``refactor=True`` is the fresh solve."""
+    n, d = 17, 3
+    equation, blocks, _ = nonlinear_system(n, d, 0.3, 11)
+    first = chord_banded(equation, blocks, jnp.zeros((n, d)), 1e-12, 25)
+    start = first.z + 1e-3 * jnp.cos(jnp.arange(n * d).reshape(n, d))
+    fresh = chord_banded(equation, blocks, start, 1e-12, 25)
+    reused = chord_banded(equation, blocks, start, 1e-12, 25, jacobian=first.jacobian,
+                          refactor=False)
+    assert bool(jnp.all(reused.converged)) and float(jnp.max(reused.residual)) <= 1e-12
+    assert float(jnp.max(jnp.abs(reused.z - fresh.z))) <= 1e-11 * float(jnp.max(jnp.abs(fresh.z)))
+    same = jax.tree_util.tree_map(lambda x, y: bool(jnp.array_equal(x, y)), reused.jacobian,
+                                  first.jacobian)
+    assert all(jax.tree_util.tree_leaves(same))          # no factorization in this solve
+    again = chord_banded(equation, blocks, start, 1e-12, 25, jacobian=first.jacobian,
+                         refactor=True)
+    assert bool(jnp.array_equal(again.z, fresh.z))
+    # a Jacobian of another system (the nonlinearity 20 times stronger) is replaced
+    other, other_blocks, _ = nonlinear_system(n, d, 6.0, 11)
+    wrong = chord_banded(other, other_blocks, jnp.zeros((n, d)), 1e-12, 60).jacobian
+    mended = chord_banded(equation, blocks, start, 1e-12, 25, jacobian=wrong, refactor=False)
+    assert bool(jnp.all(mended.converged))
+    assert not bool(jnp.array_equal(mended.jacobian.row_sums, wrong.row_sums))
+
+
 def free_beam(A, steps):
     spec = copy.deepcopy(SPECS["free-beam"])
     spec["quadrature"] = "midpoint"

@@ -56,7 +56,13 @@ import numpy as np
 
 from ..errors import NewtonError, march_failure
 from ..grid import Grid
-from ..solvers.banded import _EPS, block_tridiagonal_solve, chord_banded
+from ..solvers.banded import (
+    _EPS,
+    ChordJacobian,
+    block_tridiagonal_solve,
+    chord_banded,
+    chord_jacobian_shape,
+)
 from ..solvers.boundary import Natural, as_condition
 from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
@@ -393,27 +399,29 @@ def _banded_functions(plan: _Plan, g, known, known_scale, target_xi):
 
 
 def _banded_level(plan: _Plan):
-    """The banded level solve ``(g^j, known, |known|, ξ_target, guess) -> (ξ, T^{1q}, |T^{1q}|,
-    converged, rel, iterations)`` by :func:`msvi.solvers.banded.chord_banded`, with the blocks
+    """The banded level solve ``(g^j, known, |known|, ξ_target, guess, jacobian, refactor) ->
+    (ξ, T^{1q}, |T^{1q}|, converged, rel, iterations, jacobian)`` by
+    :func:`msvi.solvers.banded.chord_banded` (``jacobian``: the factored Jacobian of an
+    earlier step, used unless ``refactor``; the result's is the last one factored), with the blocks
     ``∂R_a/∂ξ_{a'}`` from forward-mode derivatives of each cell (``2 dim`` products per cell,
     ``T^{00}`` of cell ``a`` in row ``a``, ``T^{01}`` in row ``a + 1``). Forward-mode
     derivatives are those of the implicit function (``δξ = -J^{-1} ∂R/∂p δp`` at the solution,
     a ``custom_jvp``), as the iteration stops at the tested iterate."""
 
     @jax.custom_jvp
-    def solve(g, known, known_scale, target_xi, guess):
+    def solve(g, known, known_scale, target_xi, guess, jacobian, refactor):
         equation, blocks, carry, noise = _banded_functions(plan, g, known, known_scale,
                                                            target_xi)
         res = chord_banded(equation, blocks, guess, plan.rtol, plan.max_iter,
-                           noise=noise(guess))
+                           noise=noise(guess), jacobian=jacobian, refactor=refactor)
         up, up_scale = carry(res.z)
         return (res.z, up, up_scale, res.converged.astype(jnp.float64), res.residual,
-                res.iterations.astype(jnp.float64))
+                res.iterations.astype(jnp.float64), res.jacobian)
 
     @solve.defjvp
     def solve_jvp(primals, tangents):
-        g, known, known_scale, target_xi, _ = primals
-        dg, dknown, dscale, dtarget, _ = tangents
+        g, known, known_scale, target_xi, *_ = primals
+        dg, dknown, dscale, dtarget, *_ = tangents
         out = solve(*primals)
         z = out[0]
 
@@ -429,14 +437,32 @@ def _banded_level(plan: _Plan):
 
         _, (d_up, d_up_scale) = jax.jvp(up, (z, g, known_scale, target_xi),
                                         (dz, dg, dscale, dtarget))
-        return out, (dz, d_up, d_up_scale, *(jnp.zeros_like(x) for x in out[3:]))
+        # the solution does not depend on the Jacobian the iteration used
+        rest = jax.tree_util.tree_map(jnp.zeros_like, out[3:])
+        return out, (dz, d_up, d_up_scale, *rest)
 
     return solve
 
 
-def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
+def _jacobian_placeholder(plan: _Plan, state: _State) -> ChordJacobian | None:
+    """What a chunk of the banded march carries before its first factored Jacobian: zeros of
+    its shapes (``None`` for the node-by-node solves)."""
+    if plan.local or plan.closed_form:
+        return None
+    blocks = _banded_functions(plan, state.g, state.known, state.known_scale,
+                               state.xi_prev)[1]
+    return chord_jacobian_shape(blocks, state.xi_prev)
+
+
+def _step(plan: _Plan, state: _State, j, left_vals, right_vals,
+          jacobian: ChordJacobian | None = None, refactor=True):
+    """One step: ``(state, ok, rel, iterations, jacobian)``. The banded solve uses
+    ``jacobian`` (the factored Jacobian of an earlier step) unless it is ``None`` or
+    ``refactor`` is true, and returns the last one factored; the node-by-node solves return
+    ``jacobian`` as given."""
     if plan.closed_form:
-        return plan.lagrangian.closed_form_step(plan, state, j, left_vals, right_vals)
+        return (*plan.lagrangian.closed_form_step(plan, state, j, left_vals, right_vals),
+                jacobian)
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
     dt, A = grid.dt, grid.A
@@ -453,28 +479,36 @@ def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
 
     guess = jnp.where(fixed_col, target_xi, state.xi_prev)
     if not plan.local:
-        z, up, up_scale, converged, residual, iterations = _banded_level(plan)(
-            g, state.known, state.known_scale, target_xi, guess)
+        z, up, up_scale, converged, residual, iterations, jacobian = _banded_level(plan)(
+            g, state.known, state.known_scale, target_xi, guess, jacobian, refactor)
         xi, high = level(z)
         ok = (converged > 0.5) | fixed
         rel = jnp.where(fixed, 0.0, residual)
-        return _State(high, xi, up, up_scale), ok, rel, iterations.astype(jnp.int64)
+        return (_State(high, xi, up, up_scale), ok, rel, iterations.astype(jnp.int64),
+                jacobian)
     local = _local_equation(plan, g, eta_low, state, fixed, target_xi)
     res = newton_blocks(local, guess, plan.rtol, plan.max_iter)
     xi, high = level(res.z)
     _, _, up, up_scale = _strip(plan, g, high, xi, eta_low)
     ok = res.converged | fixed
     rel = jnp.where(fixed, 0.0, res.residual)
-    return _State(high, xi, up, up_scale), ok, rel, res.iterations
+    return _State(high, xi, up, up_scale), ok, rel, res.iterations, jacobian
 
 
 @functools.partial(jax.jit, static_argnums=0)
 def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
-    def body(state, j):
-        new, ok, rel, its = _step(plan, state, j, left_vals, right_vals)
-        return new, (new.g, new.xi_prev, jnp.all(ok), rel, its)
+    """The steps ``js`` of a chunk. The banded solve factors its Jacobian at the chunk's first
+    step and then only when the chord iteration slows (see
+    :func:`msvi.solvers.banded.chord_banded`), carrying it from step to step; a march resumed
+    at a chunk's end starts the next chunk as the uninterrupted march does."""
+    def body(carry, j):
+        state, jacobian = carry
+        new, ok, rel, its, jacobian = _step(plan, state, j, left_vals, right_vals, jacobian,
+                                            refactor=j == js[0])
+        return (new, jacobian), (new.g, new.xi_prev, jnp.all(ok), rel, its)
 
-    return jax.lax.scan(body, state, js)
+    (state, _), out = jax.lax.scan(body, (state, _jacobian_placeholder(plan, state)), js)
+    return state, out
 
 
 def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
@@ -604,7 +638,7 @@ def rectangle_time_evolution(lagrangian: LieRectangleLagrangian, grid: Grid, *, 
     rv = jnp.asarray(_side_values(lagrangian, grid, right, "last"))
 
     def body(state, j):
-        new, ok, _, _ = _step(plan, state, j, lv, rv)
+        new, ok, *_ = _step(plan, state, j, lv, rv)
         return new, (new.g, new.xi_prev, jnp.all(ok))
 
     def evolve(g0, g1):

@@ -40,7 +40,9 @@ __all__ = [
     "block_row_sums",
     "block_tridiagonal_dense",
     "block_tridiagonal_solve",
+    "ChordJacobian",
     "chord_banded",
+    "chord_jacobian_shape",
     "newton_banded",
     "row_test",
 ]
@@ -107,11 +109,18 @@ def banded_jacobian(linear: Callable[[jax.Array], jax.Array], n: int, d: int):
     return lower, diag, upper
 
 
+class ChordJacobian(NamedTuple):
+    """A factored Jacobian of :func:`chord_banded`, to be used again by a later solve."""
+    factors: cyclic_reduction.CyclicReduction
+    row_sums: jax.Array    # (n,) |J_a| of :func:`block_row_sums`
+
+
 class BandedResult(NamedTuple):
     z: jax.Array           # (n, d) the last iterate
     converged: jax.Array   # (n,) bool, row by row
     residual: jax.Array    # (n,) relative residual of each row at its last test
     iterations: jax.Array  # () residual evaluations
+    jacobian: ChordJacobian | None = None   # chord_banded: the last factored Jacobian
 
 
 def newton_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax.Array,
@@ -155,7 +164,9 @@ def newton_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], 
 def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
                  blocks: Callable[[jax.Array], tuple[jax.Array, jax.Array, jax.Array]],
                  z0: jax.Array, rtol: float, max_iter: int,
-                 refresh: float = 0.25, noise: jax.Array | None = None) -> BandedResult:
+                 refresh: float = 0.25, noise: jax.Array | None = None,
+                 jacobian: ChordJacobian | None = None,
+                 refactor: jax.Array | bool = True) -> BandedResult:
     """The chord (simplified Newton) iteration for a block-tridiagonal system ``E(z) = 0``.
 
     ``equation(z) -> (E: (n, d), S: (n,))`` as for :func:`newton_banded`; ``blocks(z) ->
@@ -178,6 +189,13 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
     factor ``refresh`` in an iteration (and has not converged), the Jacobian is evaluated and
     factored again at the new iterate (that iteration is a Newton step).
 
+    ``jacobian``: a factored Jacobian of an earlier solve (its result's ``jacobian``), used in
+    place of ``J(z_0)`` unless ``refactor`` (a traced boolean allowed) is true: a march whose
+    levels change little from step to step then factors a Jacobian only when the contraction
+    slows, not at every step. The first iteration is then a chord step too, and the same
+    refresh rule applies. The result's ``jacobian`` is the last one factored (or the one
+    given), for the next solve.
+
     Each iterate is tested (the test of :func:`newton_banded`, with ``|J_a|`` of the last
     factored Jacobian, and ``noise``) right after it is computed, and the iteration stops at
     the first one that passes: no correction follows the last test, so the result is the
@@ -194,7 +212,10 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
         return row_test(e, s, sums, z, rtol, noise)
 
     e0, s0 = equation(z0)
-    factors0, sums0 = prepare(z0)
+    if jacobian is None:
+        factors0, sums0 = prepare(z0)
+    else:
+        factors0, sums0 = jax.lax.cond(refactor, lambda: prepare(z0), lambda: tuple(jacobian))
     done0, rel0 = test(e0, s0, sums0, z0)
 
     def body(state):
@@ -215,8 +236,21 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
         return jnp.logical_and(jnp.logical_and(~jnp.all(done), it < max_iter), ~stuck)
 
     init = (z0, e0, factors0, sums0, done0, rel0, jnp.asarray(1), jnp.asarray(False))
-    z, _, _, _, done, rel, it, _ = jax.lax.while_loop(cond, body, init)
-    return BandedResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it)
+    z, _, factors, sums, done, rel, it, _ = jax.lax.while_loop(cond, body, init)
+    return BandedResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it,
+                        ChordJacobian(factors, sums))
+
+
+def chord_jacobian_shape(blocks: Callable, z: jax.Array) -> ChordJacobian:
+    """A :class:`ChordJacobian` of zeros with the shapes that ``blocks`` at ``z`` factors to
+    (the placeholder a march carries before its first factorization)."""
+    def prepare(z):
+        lower, diag, upper = blocks(z)
+        return ChordJacobian(cyclic_reduction.factor(lower, diag, upper),
+                             block_row_sums(lower, diag, upper))
+
+    shapes = jax.eval_shape(prepare, z)
+    return jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
 
 
 def block_row_sums(lower: jax.Array, diag: jax.Array, upper: jax.Array) -> jax.Array:
