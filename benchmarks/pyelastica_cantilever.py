@@ -35,12 +35,14 @@ What is done, in order:
    ``5e-5``, differs from the reference by about 3%. msvi's march is explicit in the strains,
    so its step is bounded by stability much as PyElastica's is. Its second level is the rest
    state advanced consistently to second order (``--start``, see :func:`msvi_levels`).
-3. Timing (best of ``--repeat`` after a first, compiling run, the two codes alternated run by
+3. Timing (best of ``--repeat`` after a first, compiling run, the codes alternated run by
    run): PyElastica at its largest stable step and msvi at its accuracy-chosen step (the 2 s
    simulation each: the headline ratio), then each at the other's step for the cost per step.
    PyElastica's timed loop only steps (building the system and recording are outside it);
    msvi's is the whole ``lie_time_stepping`` call from the two given levels (built outside
-   it), which validates its input and returns the full field history.
+   it), which validates its input and returns the full field history, and, alternated with
+   it, the same call keeping the first and last levels only (``save_every = N``: what
+   PyElastica's loop keeps).
 4. The tip displacement at t = 2 s, the largest tip deflection, and the difference of the two
    codes' tip trajectories; with ``--space-convergence``, the same difference at 40, 80 and
    160 elements over the first second.
@@ -156,17 +158,20 @@ def msvi_levels(grid: Grid):
     return g0, advance(g0, twist, grid.dt)
 
 
-def msvi_prepared(dt: float, closed_form: bool | None = None):
+def msvi_prepared(dt: float, closed_form: bool | None = None, history: bool = True):
     """The first two levels built (untimed, as PyElastica's system is), and the 2 s simulation
     to run from them: a function returning the ``Solution`` (``phi``: ``(N+1, A+1, 4, 4)``),
     with the beam's closed-form local solve (``--local-solve closed-form``, the default) or
-    the generic one."""
+    the generic one. ``history=False``: keep the first and the last level only
+    (``save_every = N``), as PyElastica's timed loop, which records nothing."""
     grid = msvi_grid(dt)
     g0, g1 = msvi_levels(grid)
     if closed_form is None:
         closed_form = START["local_solve"] == "closed-form"
+    save_every = 1 if history else grid.N
     return lambda: lie_time_stepping(BEAM.lagrangian, grid, g0, g1, left=g0[0],
-                                     right="natural", closed_form=closed_form)
+                                     right="natural", closed_form=closed_form,
+                                     save_every=save_every)
 
 
 def msvi_run(dt: float, closed_form: bool | None = None):
@@ -444,32 +449,42 @@ def main() -> None:
         fn()
         return time.perf_counter() - start
 
-    def time_pair(n_ms, n_pe, label_ms, label_pe):
+    def time_pair(n_ms, n_pe, label_ms, label_pe, end_only=False):
         """msvi at ``n_ms`` steps and PyElastica at ``n_pe``, alternated run by run so that
-        both see the same load; best of ``repeat`` each."""
-        runs_ms, runs_pe = [], []
+        both see the same load; best of ``repeat`` each. ``end_only``: msvi also keeping the
+        first and last levels only (``save_every = N``), in the same alternation."""
+        runs_ms, runs_end, runs_pe = [], [], []
         run = msvi_prepared(T / n_ms)
+        run_end = msvi_prepared(T / n_ms, history=False) if end_only else None
         try:
             run()  # compiles for this grid (or reuses)
+            if end_only:
+                run_end()
         except NewtonError as err:
             print(f"  msvi at dt = {T / n_ms:.4e}: fails ({err.node}); not timed")
             n_ms = None
         for _ in range(args.repeat):
             if n_ms is not None:
                 runs_ms.append(timed(run))
+                if end_only:
+                    runs_end.append(timed(run_end))
             if have_pe:
                 runs_pe.append(pyelastica_loop(n_pe))
         t_ms = min(runs_ms) if runs_ms else None
+        t_end = min(runs_end) if runs_end else None
         t_pe = min(runs_pe) if runs_pe else None
         if t_ms is not None:
             rows.append(("msvi", label_ms, n_ms, t_ms))
+        if t_end is not None:
+            rows.append(("msvi", f"{label_ms}, end only", n_ms, t_end))
         if t_pe is not None:
             rows.append(("PyElastica", label_pe, n_pe, t_pe))
-        return t_ms, t_pe
+        return t_ms, t_end, t_pe
 
     print(f"\ntiming, best of {args.repeat} after compilation (msvi and PyElastica alternated):")
-    t_ms, t_pe = time_pair(ms_n, pe_n, "chosen step" if args.msvi_dt else "accuracy-chosen step",
-                           "largest stable step")
+    t_ms, t_end, t_pe = time_pair(ms_n, pe_n,
+                                  "chosen step" if args.msvi_dt else "accuracy-chosen step",
+                                  "largest stable step", end_only=True)
     if have_pe and pe_n != ms_n:
         time_pair(pe_n, ms_n, "PyElastica's step", "msvi's step")
     if START["local_solve"] == "closed-form":
@@ -485,7 +500,10 @@ def main() -> None:
     if t_pe is not None and t_ms is not None:
         print(f"2 s simulation, wall time msvi / PyElastica = {t_ms / t_pe:.2f} "
               f"(PyElastica / msvi = {t_pe / t_ms:.2f}; the requirement asks PyElastica / msvi "
-              f">= 2)")
+              f">= 2), msvi returning every level")
+        print(f"2 s simulation, wall time msvi / PyElastica = {t_end / t_pe:.2f} "
+              f"(PyElastica / msvi = {t_pe / t_end:.2f}), msvi keeping the first and last "
+              f"levels (save_every = N), PyElastica's timed loop recording nothing")
 
     # 4. the tips ---------------------------------------------------------------------------
     print("\ntip at t = 2 s (clamp at the origin, rod along -y, gravity along -z):")

@@ -235,6 +235,110 @@ def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
     return jax.lax.scan(body, state, js)
 
 
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _run_chunk_saving(plan: _Plan, slots: int, state: _State, js, slot, left_vals,
+                      right_vals):
+    """The steps ``js`` of a chunk keeping only the levels of the steps with ``slot >= 0``:
+    ``(state, g, g_A, ξ, g_A^N, (ok, rel, iterations))``. Step ``j`` writes its level ``g^j``,
+    the last node of ``g^j`` as it corrects it (the full history stores that one) and ``ξ^j``
+    to row ``slot`` of buffers of ``slots + 1`` rows, or to the last row, never read, when
+    ``slot < 0`` (a write to one row that stays in cache, not to the history in memory);
+    ``g_A^N`` is the last node of level ``N`` as step ``N - 1`` returns it (the value the full
+    history stores; no step corrects it). The test and iterations of every step are returned
+    as by :func:`_run_chunk`."""
+    A = plan.grid.A
+    n, d = state.g_cur.shape[-1], state.m_prev.shape[-1]
+
+    def body(carry, inputs):
+        state, kept_g, kept_end, kept_xi, last = carry
+        j, k = inputs
+        new, corrected, ok, rel, its, _, _, xi = _step(plan, state, j, left_vals, right_vals)
+        # a level not kept goes to the last row, which is never read
+        row = jnp.where(k >= 0, k, slots)
+        kept_g = jax.lax.dynamic_update_index_in_dim(kept_g, state.g_cur, row, 0)
+        kept_end = jax.lax.dynamic_update_index_in_dim(kept_end, corrected, row, 0)
+        kept_xi = jax.lax.dynamic_update_index_in_dim(kept_xi, xi, row, 0)
+        # the last node of level N as step N - 1 returns it (no step corrects it)
+        last = jnp.where(j == plan.grid.N - 1, new.g_cur[A], last)
+        return (new, kept_g, kept_end, kept_xi, last), (ok, rel, its)
+
+    init = (state, jnp.zeros((slots + 1, A + 1, n, n)), jnp.zeros((slots + 1, n, n)),
+            jnp.zeros((slots + 1, A, d)), jnp.zeros((n, n)))
+    (state, kept_g, kept_end, kept_xi, last), out = jax.lax.scan(body, init, (js, slot))
+    return state, kept_g, kept_end, kept_xi, last, out
+
+
+def _march_saving(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
+                  save_every: int, closed_form: bool = False):
+    """The time march keeping the levels ``j = 0, s, 2s, ..., N`` only (``s = save_every``),
+    with ``ξ^j`` at each kept ``j < N``: ``(levels, g, residual, iterations, xi)``. The steps
+    are those of :func:`_march` (the same operations: the kept levels are the full march's,
+    bit for bit); the other levels stay in the compiled loop."""
+    n, A, N, s = lag.matrix_size, grid.A, grid.N, save_every
+    g0, g1 = check_march_data(lag, grid, g0, g1, "level")
+    plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
+                 int(max_iter), bool(closed_form))
+    lv = jnp.asarray(_side_values(lag, grid, left, "first"))
+    rv = jnp.asarray(_side_values(lag, grid, right, "last"))
+    levels = np.unique(np.append(np.arange(0, N + 1, s), N))
+    g = np.empty((levels.size, A + 1, n, n))
+    rates = np.empty((levels.size - 1, A, lag.dim))
+    residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
+    state, rates[0] = _initial_state(plan, jnp.asarray(g0, dtype=jnp.float64),
+                                     jnp.asarray(g1, dtype=jnp.float64))
+    g[0] = g0
+    chunk = max(1, min(int(chunk), N - 1))
+    slots = -(-chunk // s) + 1
+    for start in range(1, N, chunk):
+        js = np.arange(start, start + chunk)
+        # level j < N is kept by step j (with its last node corrected by that step, as the
+        # full history has it); level N by the step N of a last chunk that runs past N
+        keep = ((js % s == 0) & (js < N)) | (js == N)
+        slot = np.where(keep, np.cumsum(keep) - 1, -1)
+        begin = state
+        state, kept_g, kept_end, kept_xi, last, out = _run_chunk_saving(
+            plan, slots, state, js, slot, lv, rv)
+        count = min(chunk, N - start)
+        ok, rel, its = (np.asarray(x)[:count] for x in out)
+        failed = np.flatnonzero(~ok)
+        good = count if failed.size == 0 else int(failed[0])
+        residual[start - 1 : start - 1 + good] = rel[:good]
+        iterations[start - 1 : start - 1 + good] = its[:good]
+        # the levels j of the steps that passed, and level N after the last of them
+        done = keep & (js <= start + good) & ((js < start + good) | (js == N))
+        if done.any():
+            rows = np.searchsorted(levels, js[done])
+            g[rows] = np.asarray(kept_g)[slot[done]]
+            below = js[done] < N
+            g[rows[below], -1] = np.asarray(kept_end)[slot[done][below]]
+            rates[rows[below]] = np.asarray(kept_xi)[slot[done][below]]
+        if start + count == N and failed.size == 0:
+            g[-1, -1] = np.asarray(last)
+        if failed.size:
+            j = start + good
+            failing = begin if good == 0 else _advance(plan, begin, jnp.arange(start, j), lv, rv)
+            a = int(_failed_node(plan, failing, j, lv, rv))
+            kept = levels[levels < j]
+            raise NewtonError(
+                f"Newton failed at node (j, a) = {(j, a)} after {int(its[good])} iterations: "
+                f"relative residual {float(rel[good]):.3e} > rtol = {rtol:g}; the levels "
+                f"{_kept_levels(kept)} (save_every = {s}) are kept in .phi",
+                node=(j, a), residual=float(rel[good]), iterations=int(its[good]),
+                phi=g[: kept.size].copy())
+        if count < chunk:
+            break
+    if (N - 1) % chunk == 0:
+        # the last chunk ended with step N - 1: level N is the state's
+        g[-1, :-1] = np.asarray(state.g_cur)[:-1]
+    return levels, g, residual, iterations, rates
+
+
+def _kept_levels(levels) -> str:
+    if levels.size <= 4:
+        return ", ".join(str(int(j)) for j in levels)
+    return f"{int(levels[0])}, {int(levels[1])}, ..., {int(levels[-1])}"
+
+
 @functools.partial(jax.jit, static_argnums=0)
 def _advance(plan: _Plan, state: _State, js, left_vals, right_vals) -> _State:
     """The state after the steps ``js`` (to rebuild the state of a failed step)."""
@@ -373,7 +477,8 @@ def _is_rectangle(lagrangian) -> bool:
 def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="natural",
                       right="natural", rtol: float = 1e-12, max_iter: int = 25,
                       chunk: int = 256, on_chunk=None,
-                      resume: MarchState | None = None, closed_form: bool = False) -> Solution:
+                      resume: MarchState | None = None, closed_form: bool = False,
+                      save_every: int = 1) -> Solution:
     """March (4.7) in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` for (4.8) or prescribed group elements (constant,
@@ -392,6 +497,15 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     level; ``info["xi"]`` then has the velocities of all ``A+1`` time edges; ``on_chunk``
     receives its own march state, which ``resume`` takes back).
 
+    ``save_every=s > 1``: keep only the levels ``j = 0, s, 2s, ..., N`` (``N`` always), the
+    others never leave the compiled loop (a long march of a fine grid needs memory for the
+    kept levels only, and storing every level is a sizeable part of the time of a small one:
+    docs/performance.md). ``phi`` is then ``(M, A+1, n, n)``, ``info["levels"]`` the ``M``
+    indices ``j`` kept, ``info["xi"]`` ``(M-1, A, dim)`` the velocities ``ξ^j`` at the kept
+    ``j < N``; ``residual`` and ``iterations`` are still per step. The kept levels are those of
+    the full history bit for bit. Not with ``on_chunk``/``resume`` or rectangle cells (a
+    ``ValueError``); a failed step's :class:`~msvi.NewtonError` keeps the levels kept before it.
+
     ``closed_form=True``: use the density's ``closed_form_step``, the same equations with the
     local solve written out (e.g. the beam's
     :class:`~msvi.models.beam.cayley_step.CayleyBeamStep` on triangles and
@@ -405,6 +519,21 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
                          f"closed_form_step (the beam's triangle and trapezoidal cells with the "
                          f"Cayley map have one); use closed_form=False")
+    if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) \
+            or save_every < 1:
+        raise ValueError(f"save_every must be a positive integer, got {save_every!r}")
+    if save_every > 1:
+        if _is_rectangle(lagrangian):
+            raise ValueError(f"save_every={save_every}: the rectangle cells' march keeps every "
+                             f"level; use save_every=1")
+        if on_chunk is not None or resume is not None:
+            raise ValueError(f"save_every={save_every}: on_chunk and resume need every level "
+                             f"(their states hold the whole history); use save_every=1")
+        levels, g, res, its, xi = _march_saving(
+            lagrangian, grid, g0, g1, as_condition(left, "a=0"), as_condition(right, "a=A"),
+            rtol, max_iter, chunk, int(save_every), closed_form=closed_form)
+        return Solution(g, grid, "lie time stepping", res, its,
+                        info={"xi": xi, "levels": levels, "save_every": int(save_every)})
     if _is_rectangle(lagrangian):
         from .rectangle_marching import rectangle_time_stepping
         extra = {} if resume is None else {"resume": resume}
