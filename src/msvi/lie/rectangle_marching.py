@@ -19,10 +19,11 @@ correction of ``g^j`` is needed). On a prescribed side the row is replaced by
 depends on ``ξ_a, ξ_{a+1}`` (through ``ξ_0, ξ_1`` and the strain ``η_1`` of the new level), so
 ``R_a^j`` involves ``ξ_{a-1}, ξ_a, ξ_{a+1}``: a block-tridiagonal nonlinear system (``dim x dim``
 blocks), solved by the chord iteration :func:`msvi.solvers.banded.chord_banded` (the blocks
-from forward-mode derivatives of each cell, factored once per step by cyclic reduction,
-refreshed when the contraction slows; the new strains from relative elements, see
-:func:`_banded_cells`; the test's floor includes the rounding of the new strain, see
-:func:`_banded_functions`). The first guess is the previous strip's velocity.
+from forward-mode derivatives of each cell, factored by cyclic reduction at the first step of
+each chunk and carried from step to step, refreshed when the contraction slows; the new
+strains from relative elements, see :func:`_banded_cells`; the test's floor includes the
+rounding of the new strain, see :func:`_banded_functions`). The first guess is the previous
+strip's velocity.
 
 For the trapezoidal cells of a *split* density (``∂²l/∂ξ∂η = 0``, every model here) the system
 is block diagonal: ``T^{00}(□_a^j)`` contains ``ξ_a`` only through ``μ_0`` (the corners
@@ -402,8 +403,8 @@ def _banded_level(plan: _Plan):
     """The banded level solve ``(g^j, known, |known|, ξ_target, guess, jacobian, refactor) ->
     (ξ, T^{1q}, |T^{1q}|, converged, rel, iterations, jacobian)`` by
     :func:`msvi.solvers.banded.chord_banded` (``jacobian``: the factored Jacobian of an
-    earlier step, used unless ``refactor``; the result's is the last one factored), with the blocks
-    ``∂R_a/∂ξ_{a'}`` from forward-mode derivatives of each cell (``2 dim`` products per cell,
+    earlier step, used unless ``refactor``; the result's is the last one factored), with the
+    blocks ``∂R_a/∂ξ_{a'}`` from forward-mode derivatives of each cell (``2 dim`` products per cell,
     ``T^{00}`` of cell ``a`` in row ``a``, ``T^{01}`` in row ``a + 1``). Forward-mode
     derivatives are those of the implicit function (``δξ = -J^{-1} ∂R/∂p δp`` at the solution,
     a ``custom_jvp``), as the iteration stops at the tested iterate."""
