@@ -31,9 +31,18 @@ def config_file(tmp_path):
     return path
 
 
-def test_killed_run_resumes_to_the_uninterrupted_final_state(tmp_path):
+def test_killed_run_resumes_to_the_uninterrupted_final_state(tmp_path, monkeypatch):
     path = config_file(tmp_path)
     killed, whole = tmp_path / "killed", tmp_path / "whole"
+    # the figures of this beam are drawn and checked by test_config.py and test_cli.py; here
+    # only the solution files are compared
+    monkeypatch.setattr("msvi.plots.plot_all", lambda dataset, folder: [])
+    runner = CliRunner()
+    # the uninterrupted run first: the march it compiles is in the run's compilation cache
+    # when the subprocess below starts, so that its first checkpoint comes sooner
+    uninterrupted = runner.invoke(main, ["run", str(path), "--out", str(whole), "--quiet"])
+    assert uninterrupted.exit_code == 0, uninterrupted.output
+
     proc = subprocess.Popen([*COMMAND, "run", str(path), "--out", str(killed), "--quiet"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     checkpoint = killed / "checkpoint.npz"
@@ -49,13 +58,10 @@ def test_killed_run_resumes_to_the_uninterrupted_final_state(tmp_path):
     level = int(np.load(checkpoint)["level"])
     assert 1 < level < 3000
 
-    runner = CliRunner()
     resumed = runner.invoke(main, ["run", str(path), "--out", str(killed), "--resume", "-v"])
     assert resumed.exit_code == 0, resumed.output
     assert "resuming from" in resumed.output
     assert not checkpoint.exists()              # removed once the run completed
-    uninterrupted = runner.invoke(main, ["run", str(path), "--out", str(whole), "--quiet"])
-    assert uninterrupted.exit_code == 0, uninterrupted.output
 
     a, b = read_netcdf(killed / "solution.nc"), read_netcdf(whole / "solution.nc")
     for name in ("position", "rotation", "xi"):
