@@ -178,13 +178,15 @@ def test_del_of_lie_evolution_lagrangians_are_the_rows_and_columns_of_4_6():
     def xi_of(g0, g1, step):
         return tau.tau_inv(se3.compose(se3.inverse(g0), g1)) / step
 
+    # each derivative compiled as one program (op by op, its many small operations would
+    # each be compiled on their own)
     j = 2  # D_1 L_d(g^j, g^{j+1}) + D_2 L_d(g^{j-1}, g^j), trivialized at g^j
-    row = trivialized_gradient(lambda h: L(j, h, xi_of(h[:-1], g[j + 1, :-1], grid.dt))
-                               + L(j - 1, g[j - 1], xi_of(g[j - 1, :-1], h[:-1], grid.dt)),
-                               g[j], se3)
+    row = jax.jit(lambda g: trivialized_gradient(
+        lambda h: L(j, h, xi_of(h[:-1], g[j + 1, :-1], grid.dt))
+        + L(j - 1, g[j - 1], xi_of(g[j - 1, :-1], h[:-1], grid.dt)), g[j], se3))(g)
     assert np.abs(np.asarray(row) - r[j]).max() <= 1e-12 * np.abs(r[j]).max()
     a = 1
-    col = trivialized_gradient(lambda h: Nd(a, h, xi_of(h[:-1], g[:-1, a + 1], grid.ds))
-                               + Nd(a - 1, g[:, a - 1], xi_of(g[:-1, a - 1], h[:-1], grid.ds)),
-                               g[:, a], se3)
+    col = jax.jit(lambda g: trivialized_gradient(
+        lambda h: Nd(a, h, xi_of(h[:-1], g[:-1, a + 1], grid.ds))
+        + Nd(a - 1, g[:, a - 1], xi_of(g[:-1, a - 1], h[:-1], grid.ds)), g[:, a], se3))(g)
     assert np.abs(np.asarray(col) - r[:, a]).max() <= 1e-12 * np.abs(r[:, a]).max()
