@@ -38,3 +38,48 @@ jax.config.update("jax_persistent_cache_min_entry_size_bytes",
                   int(os.environ["JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES"]))
 
 import msvi  # noqa: E402, F401  (enables float64 before any test builds arrays)
+
+
+# -- the work units of the two test workers ------------------------------------------------
+#
+# The suite runs with ``--dist loadgroup``: every test is put in the xdist group of its file,
+# so that a file runs whole on one worker (its module fixtures built once), except the files
+# named below, which share a group: their tests compile the same programs (the same density,
+# grid and march), and on one worker a program compiled for one file is found in that
+# worker's compilation cache by the others. The scheduler hands the groups out largest
+# (in number of tests) first, as the workers become free.
+
+import pytest  # noqa: E402
+
+SHARED_GROUPS = {
+    # the beam of Sec. 5 marched with the triangle density and the closed-form steps: the
+    # seed's example (steel, its grid and end motion, in space), the free beam and the
+    # cantilever of the scenarios
+    "beam": ("tests/beam/test_beam.py", "tests/beam/test_cayley_step.py",
+             "tests/beam/test_trapezoidal_step.py", "tests/cli/test_cli.py"),
+    # the beam on midpoint rectangle cells: the banded level solve of the free beam and of
+    # the steel cantilever
+    "beam-midpoint": ("tests/lie_rectangle/test_beam_rectangle.py",
+                      "tests/lie_rectangle/test_midpoint_solve.py",
+                      "tests/lie_rectangle/test_midpoint_strain_rounding.py"),
+    # runs of the command line: configurations, outputs, figures and checkpoints
+    "cli": ("tests/cli/test_config.py", "tests/cli/test_progress.py",
+            "tests/cli/test_rectangle_run.py", "tests/cli/test_resume.py",
+            "tests/cli/test_stability_cli.py"),
+    # the scalar fields on triangles: the solvers of the top-level tests
+    "scalar": ("tests/test_equations.py", "tests/test_grid.py", "tests/test_lagrangian.py",
+               "tests/test_small_solve.py", "tests/test_space_stepping.py",
+               "tests/test_spacetime.py", "tests/test_time_stepping.py"),
+}
+_GROUP_OF = {path: name for name, paths in SHARED_GROUPS.items() for path in paths}
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            try:
+                path = item.path.relative_to(config.rootpath).as_posix()
+            except ValueError:          # a test file outside the project
+                path = str(item.path)
+            item.add_marker(pytest.mark.xdist_group(_GROUP_OF.get(path, path)))
