@@ -81,13 +81,16 @@ def _beam_figures(beam, solution) -> dict:
         cell, maps = RECTANGLE, rectangle_momentum_maps
     value, scale = rectangle_sum(maps(beam.lagrangian, grid, g, xi=xi, eta=eta), cell, grid)
     space = solution.method.startswith("lie space")
-    J, Js, E = ((JN, sn, space_energy(beam, grid, g)) if space
-                else (JL, sl, time_energy(beam, grid, g)))
+    energy = space_energy if space else time_energy
+    J, Js = (JN, sn) if space else (JL, sl)
+    # the energy's variation relative to the magnitudes of its terms (the energy itself can
+    # be zero: a cantilever released from rest at the height of zero potential)
+    E, E_scale = energy(beam, grid, g), energy(beam, grid, g, magnitudes=True)
     return {
         "momentum_map": "J_N" if space else "J_L",
         "momentum_map_drift": float(np.abs(J - J[0]).max() / np.abs(Js).max()),
         "energy": "E_N" if space else "E_L",
-        "energy_relative_variation": float(np.ptp(E) / max(abs(E[0]), 1e-300)),
+        "energy_relative_variation": float(np.ptp(E) / max(float(np.max(E_scale)), 1e-300)),
         "noether_residual": float(np.abs(np.asarray(value)).max()
                                   / np.abs(np.asarray(scale)).max()),
         "largest_strain": strain_range(beam, grid, g),

@@ -50,38 +50,50 @@ def _rectangle_quadrature(beam, density, g, xi, eta):
     return 0.25 * sum(density(gk, x, e) for gk, (x, e) in zip(gs, pairs, strict=True))
 
 
-def time_energy(beam: Beam, grid: Grid, g) -> np.ndarray:
-    """``E_L`` (5.4) at each level ``j = 0..N-1`` (rectangles: of each strip of cells)."""
+def _total(terms, magnitudes: bool):
+    return sum(jnp.abs(t) for t in terms) if magnitudes else sum(terms)
+
+
+def time_energy(beam: Beam, grid: Grid, g, magnitudes: bool = False) -> np.ndarray:
+    """``E_L`` (5.4) at each level ``j = 0..N-1`` (rectangles: of each strip of cells).
+
+    ``magnitudes=True``: the same sums of the magnitudes of the terms, ``Σ Δs (K + Φ + |Π|)``,
+    the scale against which a variation of ``E_L`` is small or large (``E_L`` itself can be
+    zero: a beam at rest at the height of zero potential)."""
     lag = beam.lagrangian
+
+    def terms(gk, x, e):
+        return beam.kinetic(x), beam.strain_energy(e), beam.potential(gk)
+
     if beam.quadrature != "triangle":
         g, xi, eta = _rectangle_rates(beam, grid, g)
         density = _rectangle_quadrature(
-            beam, lambda gk, x, e: beam.kinetic(x) + beam.strain_energy(e) + beam.potential(gk),
-            g, xi, eta)
+            beam, lambda gk, x, e: _total(terms(gk, x, e), magnitudes), g, xi, eta)
         return np.asarray(grid.ds * jnp.sum(density, axis=1))
     xi = velocities(lag, grid, g)[:, :-1]
     eta = strains(lag, grid, g)[:-1]
-    density = beam.kinetic(xi) + beam.strain_energy(eta) + beam.potential(jnp.asarray(g)[:-1, :-1])
+    density = _total(terms(jnp.asarray(g)[:-1, :-1], xi, eta), magnitudes)
     return np.asarray(grid.ds * jnp.sum(density, axis=1))
 
 
-def space_energy(beam: Beam, grid: Grid, g) -> np.ndarray:
-    """``E_N`` (5.5) at each slice ``a = 0..A-1`` (rectangles: of each slice strip)."""
+def space_energy(beam: Beam, grid: Grid, g, magnitudes: bool = False) -> np.ndarray:
+    """``E_N`` (5.5) at each slice ``a = 0..A-1`` (rectangles: of each slice strip);
+    ``magnitudes=True``: the sums of the magnitudes of its terms, as for :func:`time_energy`."""
     lag = beam.lagrangian
+    e6 = jnp.asarray(E6)
+
+    def terms(gk, x, e):
+        axial = jnp.sum(jnp.asarray(beam.stiffness) * (e - e6) * e6, axis=-1)
+        return -beam.kinetic(x), -axial, -beam.strain_energy(e), beam.potential(gk)
+
     if beam.quadrature != "triangle":
         g, xi, eta = _rectangle_rates(beam, grid, g)
-        e6 = jnp.asarray(E6)
-
-        def h(gk, x, e):
-            axial = jnp.sum(jnp.asarray(beam.stiffness) * (e - e6) * e6, axis=-1)
-            return -beam.kinetic(x) - axial - beam.strain_energy(e) + beam.potential(gk)
-
-        return np.asarray(grid.dt * jnp.sum(_rectangle_quadrature(beam, h, g, xi, eta), axis=0))
+        density = _rectangle_quadrature(
+            beam, lambda gk, x, e: _total(terms(gk, x, e), magnitudes), g, xi, eta)
+        return np.asarray(grid.dt * jnp.sum(density, axis=0))
     xi = velocities(lag, grid, g)[:, :-1]
     eta = strains(lag, grid, g)[:-1]
-    stress_axial = jnp.sum(jnp.asarray(beam.stiffness) * (eta - jnp.asarray(E6)) * jnp.asarray(E6), axis=-1)
-    density = (-beam.kinetic(xi) - stress_axial - beam.strain_energy(eta)
-               + beam.potential(jnp.asarray(g)[:-1, :-1]))
+    density = _total(terms(jnp.asarray(g)[:-1, :-1], xi, eta), magnitudes)
     return np.asarray(grid.dt * jnp.sum(density, axis=0))
 
 
