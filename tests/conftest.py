@@ -52,11 +52,10 @@ import msvi  # noqa: E402, F401  (enables float64 before any test builds arrays)
 import pytest  # noqa: E402
 
 SHARED_GROUPS = {
-    # the beam of Sec. 5 marched with the triangle density and the closed-form steps: the
-    # seed's example (steel, its grid and end motion, in space), the free beam and the
-    # cantilever of the scenarios
+    # the beam of Sec. 5 on triangles: the seed's example (steel, its grid and end motion,
+    # marched in space) and the closed-form step of the scenarios' cantilever
     "beam": ("tests/beam/test_beam.py", "tests/beam/test_cayley_step.py",
-             "tests/beam/test_trapezoidal_step.py", "tests/cli/test_cli.py"),
+             "tests/cli/test_cli.py"),
     # the beam on midpoint rectangle cells: the banded level solve of the free beam and of
     # the steel cantilever
     "beam-midpoint": ("tests/lie_rectangle/test_beam_rectangle.py",
