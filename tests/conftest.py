@@ -61,6 +61,9 @@ SHARED_GROUPS = {
     "beam-midpoint": ("tests/lie_rectangle/test_beam_rectangle.py",
                       "tests/lie_rectangle/test_midpoint_solve.py",
                       "tests/lie_rectangle/test_midpoint_strain_rounding.py"),
+    # the Lie time march of the small cantilever (6 elements, 90 steps, clamped, chunks of
+    # 16): resumed from its states, and keeping every s-th level
+    "lie-cantilever": ("tests/lie/test_lie_resume.py", "tests/lie/test_save_every.py"),
     # runs of the command line: configurations, outputs, figures and checkpoints
     "cli": ("tests/cli/test_config.py", "tests/cli/test_progress.py",
             "tests/cli/test_rectangle_run.py", "tests/cli/test_resume.py",
