@@ -268,6 +268,25 @@ def _run_chunk_saving(plan: _Plan, slots: int, state: _State, js, slot, left_val
     return state, kept_g, kept_end, kept_xi, last, out
 
 
+def _setup(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter,
+           closed_form: bool, level_name: str):
+    """The checked first levels, the plan and the side values of a march."""
+    g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
+    plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
+                 int(max_iter), bool(closed_form))
+    lv = jnp.asarray(_side_values(lag, grid, left, "first"))
+    rv = jnp.asarray(_side_values(lag, grid, right, "last"))
+    return g0, g1, plan, lv, rv
+
+
+def _failure_node(plan: _Plan, begin: _State, start: int, j: int, left_vals, right_vals) -> int:
+    """The node ``a`` of the worst equation of the failed step ``j`` of a chunk that began at
+    step ``start`` in the state ``begin`` (the state of step ``j`` rebuilt, on failure only)."""
+    failing = begin if j == start else _advance(plan, begin, jnp.arange(start, j), left_vals,
+                                                right_vals)
+    return int(_failed_node(plan, failing, j, left_vals, right_vals))
+
+
 def _march_saving(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
                   save_every: int, closed_form: bool = False):
     """The time march keeping the levels ``j = 0, s, 2s, ..., N`` only (``s = save_every``),
@@ -275,11 +294,8 @@ def _march_saving(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max
     are those of :func:`_march` (the same operations: the kept levels are the full march's,
     bit for bit); the other levels stay in the compiled loop."""
     n, A, N, s = lag.matrix_size, grid.A, grid.N, save_every
-    g0, g1 = check_march_data(lag, grid, g0, g1, "level")
-    plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
-                 int(max_iter), bool(closed_form))
-    lv = jnp.asarray(_side_values(lag, grid, left, "first"))
-    rv = jnp.asarray(_side_values(lag, grid, right, "last"))
+    g0, g1, plan, lv, rv = _setup(lag, grid, g0, g1, left, right, rtol, max_iter, closed_form,
+                                  "level")
     levels = np.unique(np.append(np.arange(0, N + 1, s), N))
     g = np.empty((levels.size, A + 1, n, n))
     rates = np.empty((levels.size - 1, A, lag.dim))
@@ -316,8 +332,7 @@ def _march_saving(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max
             g[-1, -1] = np.asarray(last)
         if failed.size:
             j = start + good
-            failing = begin if good == 0 else _advance(plan, begin, jnp.arange(start, j), lv, rv)
-            a = int(_failed_node(plan, failing, j, lv, rv))
+            a = _failure_node(plan, begin, start, j, lv, rv)
             kept = levels[levels < j]
             raise NewtonError(
                 f"Newton failed at node (j, a) = {(j, a)} after {int(its[good])} iterations: "
@@ -416,11 +431,8 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
            node_of, level_name, on_chunk=None, resume: MarchState | None = None,
            closed_form: bool = False):
     n = lag.matrix_size
-    g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
-    plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
-                 int(max_iter), bool(closed_form))
-    lv = jnp.asarray(_side_values(lag, grid, left, "first"))
-    rv = jnp.asarray(_side_values(lag, grid, right, "last"))
+    g0, g1, plan, lv, rv = _setup(lag, grid, g0, g1, left, right, rtol, max_iter, closed_form,
+                                  level_name)
     N = grid.N
     g = np.empty((N + 1, grid.A + 1, n, n))
     g[0], g[1] = g0, g1
@@ -455,9 +467,7 @@ def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, 
         iterations[start - 1 : start - 1 + good] = its[:good]
         if failed.size:
             j = start + good
-            failing = begin if good == 0 else _advance(plan, begin, jnp.arange(start, j), lv, rv)
-            a = int(_failed_node(plan, failing, j, lv, rv))
-            node = node_of(j, a)
+            node = node_of(j, _failure_node(plan, begin, start, j, lv, rv))
             raise march_failure(node, float(rel[good]), int(its[good]), rtol, level_name,
                                 g[: j + 1].copy())
         level = start + count
