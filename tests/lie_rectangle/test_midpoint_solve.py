@@ -18,7 +18,7 @@ from msvi.solvers import cyclic_reduction
 from msvi.solvers.banded import block_tridiagonal_dense, chord_banded, newton_banded
 
 
-@pytest.mark.parametrize("n", [1, 2, 7, 33])
+@pytest.mark.parametrize("n", [1, 2, 7, 33, 161])
 @pytest.mark.parametrize("d", [1, 6])
 def test_cyclic_reduction_solves_the_block_tridiagonal_system(n, d):
     rng = np.random.default_rng(100 * n + d)
@@ -37,10 +37,11 @@ def test_cyclic_reduction_solves_the_block_tridiagonal_system(n, d):
     assert np.abs(x.ravel() - exact).max() <= 1e-12 * np.linalg.cond(M) * np.abs(exact).max()
 
 
-def test_cyclic_reduction_of_a_singular_system_is_not_finite():
-    n, d = 5, 2
+@pytest.mark.parametrize("d", [1, 2])
+def test_cyclic_reduction_of_a_singular_system_is_not_finite(d):
+    n = 5
     lower = upper = jnp.zeros((n, d, d))
-    diag = jnp.ones((n, d, d))                    # singular blocks
+    diag = jnp.ones((n, d, d)) - (d == 1)         # singular blocks
     x = cyclic_reduction.solve(cyclic_reduction.factor(lower, diag, upper), jnp.ones((n, d)))
     assert not np.all(np.isfinite(np.asarray(x)))
 
@@ -120,6 +121,39 @@ def test_chord_iteration_reuses_a_given_jacobian():
     mended = chord_banded(equation, blocks, start, 1e-12, 25, jacobian=wrong, refactor=False)
     assert bool(jnp.all(mended.converged))
     assert not bool(jnp.array_equal(mended.jacobian.row_sums, wrong.row_sums))
+
+
+@pytest.mark.parametrize("d", [1, 3])
+def test_unrolled_chord_steps_and_their_newton_continuation(d):
+    """``unrolled`` straight-line steps reach the solution of the loop; where they do not
+    suffice (a strong nonlinearity) Newton steps follow to it; a start that passes is
+    returned as it is; ``first`` (rows, scales and blocks given at the start) changes
+    nothing."""
+    n = 17
+    equation, blocks, _ = nonlinear_system(n, d, 0.3, 30 + d)
+    z0 = jnp.zeros((n, d))
+    loop = chord_banded(equation, blocks, z0, 1e-12, 25)
+    e0, s0 = equation(z0)
+    for first in (None, (e0, s0, blocks(z0))):
+        straight = chord_banded(equation, blocks, z0, 1e-12, 25, unrolled=2, first=first)
+        assert bool(jnp.all(straight.converged)) and float(jnp.max(straight.residual)) <= 1e-12
+        scale = float(jnp.max(jnp.abs(loop.z)))
+        assert float(jnp.max(jnp.abs(straight.z - loop.z))) <= 1e-11 * scale
+        assert int(straight.iterations) <= int(loop.iterations)
+    # the unrolled steps are the loop's steps: with as many as the loop takes, the same level
+    # (to the rounding of a differently compiled program) and the same count
+    steps = int(loop.iterations) - 1
+    same = chord_banded(equation, blocks, z0, 1e-12, 25, unrolled=steps)
+    assert float(jnp.max(jnp.abs(same.z - loop.z))) <= 1e-14 * scale
+    assert int(same.iterations) == steps + 1
+    again = chord_banded(equation, blocks, loop.z, 1e-12, 25, unrolled=2)
+    assert bool(jnp.array_equal(again.z, loop.z)) and int(again.iterations) == 1
+    strong, strong_blocks, _ = nonlinear_system(n, d, 4.0, 7)
+    start = jnp.full((n, d), 1.5)
+    kept = chord_banded(strong, strong_blocks, start, 1e-12, 60, unrolled=2)
+    fresh = chord_banded(strong, strong_blocks, start, 1e-12, 60)
+    assert bool(jnp.all(kept.converged)) and int(kept.iterations) > 3
+    assert float(jnp.max(jnp.abs(kept.z - fresh.z))) <= 1e-11 * float(jnp.max(jnp.abs(fresh.z)))
 
 
 def free_beam(A, steps):

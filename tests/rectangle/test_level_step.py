@@ -14,6 +14,7 @@ from msvi.grid import RECTANGLE
 from msvi.lagrangian import DiscreteLagrangian
 from msvi.models import klein_gordon, sine_gordon
 from msvi.quadrature import discretize
+from msvi.solvers import cyclic_reduction
 from msvi.solvers import level_step as ls
 from msvi.solvers.banded import banded_jacobian, block_row_sums, newton_banded, row_test
 from msvi.solvers.boundary import as_condition
@@ -118,6 +119,30 @@ def test_step_matches_the_full_newton_and_meets_the_criterion(name, left, right)
     bands = banded_jacobian(lambda v: jax.jvp(lambda w: level.rows(w)[0], (u,), (v,))[1], n, m)
     done, _ = row_test(e, s, block_row_sums(*bands), u, plan.rtol)
     assert bool(jnp.all(done | fixed))
+
+
+def test_constant_blocks_of_a_large_level_are_solved_by_their_cyclic_reduction():
+    """More than DENSE_LIMIT unknowns: the constant blocks are reduced once, at the plan, and
+    the step is the full banded Newton's level, meeting the criterion."""
+    lag = klein_gordon(1.0, 2.0, "midpoint")
+    n = ls.DENSE_LIMIT + 45
+    grid = Grid(N=6, A=n - 1, dt=0.05, ds=0.1)
+    rng = np.random.default_rng(4)
+    prev = jnp.asarray(0.3 * rng.standard_normal((n, 1)))
+    cur = prev + jnp.asarray(0.01 * rng.standard_normal((n, 1)))
+    plan, lv, rv = plan_for(lag, grid, as_condition("natural", "a=0"),
+                            as_condition(np.full((), 0.2), "a=A"), 1e-12, 25)
+    st = ls._structure(plan)
+    assert (st.linear, st.constant, st.solver) == (True, True, "banded")
+    assert isinstance(st.inverse, cyclic_reduction.ScalarCyclicReduction)
+    j = 2
+    _, u, ok, rel, _ = ls.level_step(plan, prev, cur, j, jnp.asarray(lv), jnp.asarray(rv))
+    assert bool(ok) and float(rel) <= plan.rtol
+    fixed, target = target_of(plan, jnp.asarray(lv), jnp.asarray(rv), j, cur)
+    level = ls._Level(plan, prev, cur, target, j)
+    ref = newton_banded(level.rows, jnp.where(fixed[:, None], target, 2 * cur - prev),
+                        plan.rtol, plan.max_iter)
+    assert float(jnp.max(jnp.abs(u - ref.z))) <= 1e-12 * float(jnp.max(jnp.abs(ref.z)))
 
 
 @pytest.mark.parametrize("name", ["sine-gordon midpoint", "string midpoint",

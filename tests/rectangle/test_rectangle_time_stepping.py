@@ -196,26 +196,30 @@ def test_vector_fiber_march_uses_block_tridiagonal_solves(quadrature):
 
 
 def bounded(y, vt, vs):
-    """Relativistic kinetic term: the momentum is bounded, so large forces have no solution."""
+    """Relativistic kinetic term: the momentum is bounded, so under the trapezoidal rule large
+    forces have no solution. The midpoint rule's rows are unbounded in the new level (through
+    the gradient in s at the cell centre): its first step on the data below has a solution,
+    of large velocity, that takes 10 residual evaluations to reach, so there the failure is
+    that of a lower iteration limit."""
     return -jnp.sqrt(1 + vt**2) - 0.5 * vs**2 - 0.5 * jnp.cos(y)
 
 
-@pytest.mark.parametrize("quadrature", ["trapezoidal",
-                                        pytest.param("midpoint", marks=pytest.mark.slow)])
-def test_newton_failure_names_the_node_and_keeps_the_levels_computed(quadrature):
+@pytest.mark.parametrize("quadrature,max_iter", [
+    ("trapezoidal", 12), pytest.param("midpoint", 6, marks=pytest.mark.slow)])
+def test_newton_failure_names_the_node_and_keeps_the_levels_computed(quadrature, max_iter):
     g = Grid(N=60, A=10, dt=0.1, ds=0.1)
     lag = discretize(bounded, (), quadrature)
     phi0 = np.linspace(0.0, 0.5, g.A + 1)
     with pytest.raises(NewtonError) as info:
-        time_stepping(lag, g, phi0, phi0, left=0.0, right=0.5, max_iter=12)
+        time_stepping(lag, g, phi0, phi0, left=0.0, right=0.5, max_iter=max_iter)
     err = info.value
     j, a = err.node
     assert 1 <= j < g.N and 1 <= a < g.A
     assert f"(j, a) = ({j}, {a})" in str(err) and "relative residual" in str(err)
-    assert np.isfinite(err.residual) and err.residual > 1e-12 and err.iterations <= 12
+    assert np.isfinite(err.residual) and err.residual > 1e-12 and err.iterations <= max_iter
     assert err.phi.shape == (j + 1, g.A + 1)
     np.testing.assert_array_equal(err.phi[:2], [phi0, phi0])
     if j >= 2:  # the kept levels are those of the shorter run that stops before the failure
         short = time_stepping(lag, g.with_steps(j), phi0, phi0, left=0.0, right=0.5,
-                              max_iter=12)
+                              max_iter=max_iter)
         np.testing.assert_array_equal(err.phi, short.phi)

@@ -166,7 +166,8 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
                  z0: jax.Array, rtol: float, max_iter: int,
                  refresh: float = 0.25, noise: jax.Array | None = None,
                  jacobian: ChordJacobian | None = None,
-                 refactor: jax.Array | bool = True) -> BandedResult:
+                 refactor: jax.Array | bool = True,
+                 first: tuple | None = None, unrolled: int = 0) -> BandedResult:
     """The chord (simplified Newton) iteration for a block-tridiagonal system ``E(z) = 0``.
 
     ``equation(z) -> (E: (n, d), S: (n,))`` as for :func:`newton_banded`; ``blocks(z) ->
@@ -201,44 +202,95 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
     the first one that passes: no correction follows the last test, so the result is the
     tested iterate. A non-finite correction stops the iteration at the last finite iterate.
     ``iterations`` counts the evaluations of ``E``.
-    """
-    n, d = z0.shape
 
-    def prepare(z):
-        lower, diag, upper = blocks(z)
+    ``first = (E, S, (L, D, U))``, when given, are the rows, scales and blocks at ``z0``
+    computed together (e.g. by cells that share their transcendental intermediates between
+    the rows and the blocks); they replace the first calls of ``equation`` and ``blocks``
+    (and ``jacobian``).
+
+    ``unrolled``: the number of first chord steps made as straight-line code (each tested, none
+    made once an iterate has passed; a non-finite component of one of their corrections
+    leaves its unknown as it was), followed, where they do not reach an iterate that passes,
+    by Newton steps (the Jacobian factored at each iterate). The loop then carries no factors
+    and costs little to enter and to skip; the result's ``jacobian`` is the one at ``z0``.
+    A loop iteration is a sequence of separately dispatched kernels and a refresh a
+    conditional: this pays where a solve is known to take about that many steps (the level
+    step of a march, :mod:`msvi.solvers.level_step`).
+    """
+    def factored(lower, diag, upper):
         return cyclic_reduction.factor(lower, diag, upper), block_row_sums(lower, diag, upper)
 
+    def prepare(z):
+        return factored(*blocks(z))
+
     def test(e, s, sums, z):
-        return row_test(e, s, sums, z, rtol, noise)
+        done, rel = row_test(e, s, sums, z, rtol, noise)
+        return done, rel, jnp.all(done), jnp.max(rel)
 
-    e0, s0 = equation(z0)
-    if jacobian is None:
-        factors0, sums0 = prepare(z0)
+    def result(z, done, rel, it, factors, sums):
+        return BandedResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it,
+                            ChordJacobian(factors, sums))
+
+    if first is not None:
+        e0, s0, bands0 = first
+        factors0, sums0 = factored(*bands0)
     else:
-        factors0, sums0 = jax.lax.cond(refactor, lambda: prepare(z0), lambda: tuple(jacobian))
-    done0, rel0 = test(e0, s0, sums0, z0)
+        e0, s0 = equation(z0)
+        if jacobian is None:
+            factors0, sums0 = prepare(z0)
+        else:
+            factors0, sums0 = jax.lax.cond(refactor, lambda: prepare(z0),
+                                           lambda: tuple(jacobian))
+    done, rel, passed, worst = test(e0, s0, sums0, z0)
 
-    def body(state):
-        z, e, factors, sums, _, rel, it, _ = state
-        step = cyclic_reduction.solve(factors, e)
-        # a non-finite correction (a singular Jacobian, an overflow) ends the iteration at
-        # the last finite iterate, whose residuals then name the rows that failed
-        finite = jnp.all(jnp.isfinite(step))
-        z = jnp.where(finite, z - step, z)
-        e, s = equation(z)
-        done, rel_new = test(e, s, sums, z)
-        slow = ~jnp.all(done) & (jnp.max(rel_new) > refresh * jnp.max(rel)) & finite
+    def step(factors, z, e):
+        """``z - J^{-1} E`` and whether the correction is finite: a non-finite one (a
+        singular Jacobian, an overflow) ends the iteration at the last finite iterate, whose
+        residuals then name the rows that failed."""
+        correction = cyclic_reduction.solve(factors, e)
+        finite = jnp.all(jnp.isfinite(correction))
+        return jnp.where(finite, z - correction, z), finite
+
+    def going(state):
+        it, stuck, passed = state[-3:]
+        return jnp.logical_and(jnp.logical_and(~passed, it < max_iter), ~stuck)
+
+    if unrolled:
+        z, e, it = z0, e0, jnp.asarray(1)
+        for _ in range(min(unrolled, max_iter - 1)):
+            go = ~passed
+            correction = cyclic_reduction.solve(factors0, e)
+            z = jnp.where(go & jnp.isfinite(correction), z - correction, z)
+            e, s = equation(z)
+            done, rel, passed, _ = test(e, s, sums0, z)
+            it = it + go.astype(it.dtype)
+
+        def newton(state):
+            z, e, _, _, it, _, _ = state
+            factors, sums = prepare(z)
+            z, finite = step(factors, z, e)
+            e, s = equation(z)
+            done, rel, passed, _ = test(e, s, sums, z)
+            return z, e, done, rel, it + 1, ~finite, passed
+
+        z, _, done, rel, it, _, _ = jax.lax.while_loop(
+            going, newton, (z, e, done, rel, it, jnp.asarray(False), passed))
+        return result(z, done, rel, it, factors0, sums0)
+
+    def chord(state):
+        z, e, factors, sums, _, _, worst, slow, it, _, _ = state
+        # refactored at the iterate after a slow step: this step is then Newton's
         factors, sums = jax.lax.cond(slow, lambda: prepare(z), lambda: (factors, sums))
-        return z, e, factors, sums, done, rel_new, it + 1, ~finite
+        z, finite = step(factors, z, e)
+        e, s = equation(z)
+        done, rel, passed, worst_new = test(e, s, sums, z)
+        slow = ~passed & (worst_new > refresh * worst) & finite
+        return z, e, factors, sums, done, rel, worst_new, slow, it + 1, ~finite, passed
 
-    def cond(state):
-        *_, done, _, it, stuck = state
-        return jnp.logical_and(jnp.logical_and(~jnp.all(done), it < max_iter), ~stuck)
-
-    init = (z0, e0, factors0, sums0, done0, rel0, jnp.asarray(1), jnp.asarray(False))
-    z, _, factors, sums, done, rel, it, _ = jax.lax.while_loop(cond, body, init)
-    return BandedResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it,
-                        ChordJacobian(factors, sums))
+    z, _, factors, sums, done, rel, _, _, it, _, _ = jax.lax.while_loop(
+        going, chord, (z0, e0, factors0, sums0, done, rel, worst, jnp.asarray(False),
+                       jnp.asarray(1), jnp.asarray(False), passed))
+    return result(z, done, rel, it, factors, sums)
 
 
 def chord_jacobian_shape(blocks: Callable, z: jax.Array) -> ChordJacobian:
@@ -276,8 +328,7 @@ def row_test(e: jax.Array, s: jax.Array, row_sums: jax.Array, z: jax.Array, rtol
     ``rel = max_i |E_ai| / (S_a + (4 ε |J_a| |z|_a + noise_ai) / rtol)``. Without it the
     test is the row-wise one above, bit for bit."""
     size = jnp.max(jnp.abs(z), axis=1)
-    near = jnp.maximum(size, jnp.maximum(jnp.roll(size, 1).at[0].set(0.0),
-                                         jnp.roll(size, -1).at[-1].set(0.0)))
+    near = jnp.maximum(size, jnp.maximum(jnp.pad(size[:-1], (1, 0)), jnp.pad(size[1:], (0, 1))))
     floor = 4.0 * _EPS * row_sums * near
     if noise is not None:
         err = jnp.abs(e)

@@ -42,16 +42,21 @@ value, :mod:`msvi.solvers.dependence`):
 * **constant blocks** (they read no value and no step index as well: every model of the
   scalar field except for a nonlinear potential under the midpoint rule): the blocks are
   computed once, at the plan; the correction is a division when they are (block) diagonal,
-  the product with the precomputed dense inverse for up to 256 unknowns, else the block
-  tridiagonal solve.
-* **nonlinear rows**: every evaluation computes the blocks. The first two corrections are made
-  unconditionally (straight-line code, which the compiler fuses further than a loop), then
-  the iteration stops at the first level that passes, without the further correction of
-  :func:`~msvi.solvers.banded.newton_banded`; forward-mode derivatives of the solve are given
-  by the implicit function theorem (``δu = -J^{-1} ∂R/∂p δp`` at the solution, a
-  ``custom_jvp``), so they stay exact. The cell quantities of an evaluation are computed with
-  their transcendental intermediates stored (:func:`_stored`), so that each ``sin`` or ``cos``
-  of a cell is evaluated once, not once per kernel that reads it.
+  the product with the precomputed dense inverse for up to 256 unknowns, else a solve with
+  their cyclic reduction, also computed at the plan (:mod:`msvi.solvers.cyclic_reduction`).
+  Affine rows whose blocks change with the step factor them once per step.
+* **nonlinear rows**: the chord iteration of :func:`~msvi.solvers.banded.chord_banded`. The
+  first evaluation computes the rows and the blocks at the guess together; the blocks are
+  factored once, by cyclic reduction (:mod:`msvi.solvers.cyclic_reduction`), and the next
+  evaluations compute the rows only. Two chord steps are made as straight-line code (the
+  first is Newton's; from the extrapolated guess two suffice on the sine-Gordon kink of
+  ``benchmarks/rectangle.py``), each tested, and the iteration stops at the first level
+  that passes, without a further correction; where two steps do not suffice Newton steps
+  follow. Forward-mode derivatives of the solve are given by the implicit function theorem
+  (``δu = -J^{-1} ∂R/∂p δp`` at the solution, a ``custom_jvp``), so they stay exact. The
+  cell quantities of an evaluation are computed with their transcendental intermediates
+  stored (:func:`_stored`), so that each ``sin`` or ``cos`` of a cell is evaluated once, not
+  once per kernel that reads it.
 """
 
 from __future__ import annotations
@@ -64,7 +69,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.extend import core
 
-from .banded import block_row_sums, block_tridiagonal_dense, block_tridiagonal_solve, row_test
+from .banded import (block_row_sums, block_tridiagonal_dense, block_tridiagonal_solve,
+                     chord_banded, row_test)
+from . import cyclic_reduction
 from .dependence import dependencies
 
 __all__ = ["covers_both_levels", "level_step"]
@@ -249,7 +256,8 @@ class _Structure(NamedTuple):
     bands: tuple | None          # the masked blocks (L, D, U) when constant (numpy)
     row_sums: np.ndarray | None  # |J_a| when constant
     solver: str                  # "diagonal", "dense" or "banded"
-    inverse: np.ndarray | None   # the inverse diagonal blocks, or the dense inverse
+    inverse: object | None       # the inverse diagonal blocks, the dense inverse, or the
+                                 # cyclic reduction of the blocks ("banded" and constant)
 
 
 def _finite_inverse(M):
@@ -301,18 +309,22 @@ def _structure(plan) -> _Structure:
         inverse = _finite_inverse(block_tridiagonal_dense(lower, diag, upper))
         if inverse is not None:
             return _Structure(True, True, (lower, diag, upper), row_sums, "dense", inverse)
-    return _Structure(True, True, (lower, diag, upper), row_sums, "banded", None)
+    with jax.ensure_compile_time_eval():
+        factors = cyclic_reduction.factor(*(jnp.asarray(b) for b in (lower, diag, upper)))
+    factors = jax.tree_util.tree_map(np.asarray, factors)
+    return _Structure(True, True, (lower, diag, upper), row_sums, "banded", factors)
 
 
-def _correction(st: _Structure, bands, e):
-    """``J^{-1} E`` by the structure's solver."""
+def _correction(st: _Structure, factors, e):
+    """``J^{-1} E`` by the structure's solver (``factors``: the cyclic reduction of the blocks,
+    for ``"banded"``)."""
     if st.solver == "diagonal":
         if e.shape[1] == 1:
             return e / st.bands[1][:, :, 0]
         return jnp.einsum("aij,aj->ai", st.inverse, e)
     if st.solver == "dense":
         return (st.inverse @ e.reshape(-1)).reshape(e.shape)
-    return block_tridiagonal_solve(*bands, e)
+    return cyclic_reduction.solve(factors, e)
 
 
 class _Level:
@@ -352,8 +364,12 @@ class _Level:
 
     def rows(self, u):
         """``(E, S)``: the rows ``(A+1, m)`` and their scales ``(A+1,)``."""
-        terms = self.cells.lower_partials(*self._values(u), self.j, self.a_idx)
+        terms = self._wrap(self.cells.lower_partials)(*self._values(u), self.j, self.a_idx)
         return self._finish(u, terms)
+
+    def blocks(self, u):
+        """``(L, D, U)`` at ``u``."""
+        return self.full(u)[2]
 
     def cell_quantities(self, u):
         """The partials of the level-``j`` vertices of each cell of strip ``j`` and their
@@ -379,16 +395,16 @@ def _iterate(plan, st: _Structure, level: _Level, guess):
         return _iterate_nonlinear(plan, st, level, guess)
     rtol, max_iter = plan.rtol, plan.max_iter
     if st.constant:
-        bands, row_sums = st.bands, st.row_sums
+        factors, row_sums = st.inverse, st.row_sums
         e, s = level.rows(guess)
     else:
         e, s, bands = level.full(guess)
-        row_sums = block_row_sums(*bands)
+        factors, row_sums = cyclic_reduction.factor(*bands), block_row_sums(*bands)
     done, rel = row_test(e, s, row_sums, guess, rtol)
 
     def body(state):
         u, e, _, _, it, _ = state
-        step = _correction(st, bands, e)
+        step = _correction(st, factors, e)
         # a non-finite correction (a singular Jacobian, an overflow) ends the iteration at
         # the last finite iterate, whose residuals then name the rows that failed
         finite = jnp.all(jnp.isfinite(step))
@@ -411,36 +427,15 @@ def _iterate(plan, st: _Structure, level: _Level, guess):
     return u, jnp.logical_and(done, jnp.isfinite(rel)), rel, it
 
 
-def _iterate_nonlinear(plan, st: _Structure, level: _Level, guess, unrolled: int = 2):
-    """:func:`_iterate` for rows nonlinear in ``u``: every evaluation computes the blocks.
-    The first ``unrolled`` corrections and tests are made unconditionally, outside the loop
-    (a loop iteration costs a sequence of separately dispatched kernels; straight-line code
-    is fused further); the loop takes over only where they do not suffice."""
-    rtol, max_iter = plan.rtol, plan.max_iter
-    e, s, bands = level.full(guess)
-    done, rel = row_test(e, s, block_row_sums(*bands), guess, rtol)
-
-    def body(state):
-        u, e, bands, _, _, it, _ = state
-        step = block_tridiagonal_solve(*bands, e)
-        # a non-finite correction (a singular Jacobian, an overflow) ends the iteration at
-        # the last finite iterate, whose residuals then name the rows that failed
-        finite = jnp.all(jnp.isfinite(step))
-        u = jnp.where(finite, u - step, u)
-        e, s, bands = level.full(u)
-        done, rel = row_test(e, s, block_row_sums(*bands), u, rtol)
-        return u, e, bands, done, rel, it + 1, ~finite
-
-    def cond(state):
-        *_, done, _, it, stuck = state
-        return jnp.logical_and(jnp.logical_and(~jnp.all(done), it < max_iter), ~stuck)
-
-    state = (guess, e, bands, done, rel, jnp.asarray(1), jnp.asarray(False))
-    for _ in range(min(unrolled, max_iter - 1)):
-        state = body(state)
-    state = jax.lax.while_loop(cond, body, state)
-    u, _, _, done, rel, it, _ = state
-    return u, jnp.logical_and(done, jnp.isfinite(rel)), rel, it
+def _iterate_nonlinear(plan, st: _Structure, level: _Level, guess):
+    """:func:`_iterate` for rows nonlinear in ``u``: the chord iteration of
+    :func:`~msvi.solvers.banded.chord_banded` from the blocks at the guess (computed with the
+    first rows, their cell quantities shared), factored by cyclic reduction, evaluated again
+    only when the contraction slows."""
+    first = level.full(guess)
+    res = chord_banded(level.rows, level.blocks, guess, plan.rtol, plan.max_iter, first=first,
+                       unrolled=2)
+    return res.z, res.converged, res.residual, res.iterations
 
 
 def _implicit_solve(plan, st: _Structure):

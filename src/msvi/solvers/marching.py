@@ -190,7 +190,8 @@ def _run_chunk(plan: _Plan, prev, cur, js, left_vals, right_vals):
     def body(carry, j):
         prev, cur = carry
         v, nxt, ok, rel, its = _step(plan, prev, cur, j, left_vals, right_vals)
-        cur = cur.at[-1].set(v)
+        if plan.lagrangian.cell is TRIANGLE:   # a rectangle step leaves φ_A^j as it is
+            cur = cur.at[-1].set(v)
         return (cur, nxt), (v, nxt, ok, rel, its)
 
     (prev, cur), out = jax.lax.scan(body, (prev, cur), js)
