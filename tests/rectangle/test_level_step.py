@@ -9,7 +9,7 @@ import pytest
 from rectangle_helpers import coupled_lagrangian, string_lagrangian
 
 import msvi  # noqa: F401
-from msvi import Grid
+from msvi import Grid, time_stepping
 from msvi.grid import RECTANGLE
 from msvi.lagrangian import DiscreteLagrangian
 from msvi.models import klein_gordon, sine_gordon
@@ -19,6 +19,7 @@ from msvi.solvers import level_step as ls
 from msvi.solvers.banded import banded_jacobian, block_row_sums, newton_banded, row_test
 from msvi.solvers.boundary import as_condition
 from msvi.solvers.dependence import dependencies
+from msvi.solvers.evolution_maps import time_evolution
 from msvi.solvers.marching import plan_for
 
 A = 12
@@ -143,6 +144,41 @@ def test_constant_blocks_of_a_large_level_are_solved_by_their_cyclic_reduction()
     ref = newton_banded(level.rows, jnp.where(fixed[:, None], target, 2 * cur - prev),
                         plan.rtol, plan.max_iter)
     assert float(jnp.max(jnp.abs(u - ref.z))) <= 1e-12 * float(jnp.max(jnp.abs(ref.z)))
+
+
+def test_a_march_of_nonlinear_rows_carries_the_known_part_of_its_rows():
+    """The last evaluation of a step's cells gives the next step's known part (the partials
+    of their upper vertices): it is the one the next step would compute, and the march that
+    carries it is the march that recomputes it at every step (chunks of one step) and the
+    differentiable flow, which always recomputes it."""
+    lag = sine_gordon("midpoint")
+    grid = Grid(N=40, A=A, dt=0.05, ds=0.1)
+    s = grid.positions
+    phi0 = np.asarray(4 * np.arctan(np.exp(s - 0.6)))
+    phi1 = np.asarray(4 * np.arctan(np.exp(s - 0.6 - 0.5 * grid.dt)))
+    sides = dict(left="natural", right=float(phi0[-1]))
+    plan, lv, rv = plan_for(lag, grid, as_condition("natural", "a=0"),
+                            as_condition(sides["right"], "a=A"), 1e-12, 25)
+    assert ls.carries_known(plan)
+    assert not ls.carries_known(setup(CASES["klein-gordon midpoint"][0], "natural",
+                                      "prescribed")[0])
+    prev, cur = jnp.asarray(phi0[:, None]), jnp.asarray(phi1[:, None])
+    lv, rv = jnp.asarray(lv), jnp.asarray(rv)
+    known = ls.known_part(plan, prev, cur, 1)
+    *_, u, ok, _rel, _it, nxt = ls.level_step_carried(plan, prev, cur, 1, lv, rv, known)
+    assert bool(ok)
+    fresh = ls.known_part(plan, cur, u, 2)
+    for x, y in zip(nxt, fresh, strict=True):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=0,
+                                   atol=1e-14 * float(jnp.max(jnp.abs(y))))
+    _, u_plain, *_ = ls.level_step(plan, prev, cur, 1, lv, rv)
+    assert float(jnp.max(jnp.abs(u - u_plain))) <= 1e-14 * float(jnp.max(jnp.abs(u)))
+    carried = time_stepping(lag, grid, phi0, phi1, chunk=grid.N, **sides).phi
+    afresh = time_stepping(lag, grid, phi0, phi1, chunk=1, **sides).phi
+    flow = np.asarray(time_evolution(lag, grid, **sides)(phi0, phi1)[0])
+    scale = np.abs(carried).max()
+    assert np.abs(carried - afresh).max() <= 1e-13 * scale
+    assert np.abs(carried - flow).max() <= 1e-13 * scale
 
 
 @pytest.mark.parametrize("name", ["sine-gordon midpoint", "string midpoint",

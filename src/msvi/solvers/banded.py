@@ -121,6 +121,7 @@ class BandedResult(NamedTuple):
     residual: jax.Array    # (n,) relative residual of each row at its last test
     iterations: jax.Array  # () residual evaluations
     jacobian: ChordJacobian | None = None   # chord_banded: the last factored Jacobian
+    aux: object = None     # chord_banded with aux: what equation returned with E at z
 
 
 def newton_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax.Array,
@@ -167,7 +168,8 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
                  refresh: float = 0.25, noise: jax.Array | None = None,
                  jacobian: ChordJacobian | None = None,
                  refactor: jax.Array | bool = True,
-                 first: tuple | None = None, unrolled: int = 0) -> BandedResult:
+                 first: tuple | None = None, unrolled: int = 0,
+                 aux: bool = False) -> BandedResult:
     """The chord (simplified Newton) iteration for a block-tridiagonal system ``E(z) = 0``.
 
     ``equation(z) -> (E: (n, d), S: (n,))`` as for :func:`newton_banded`; ``blocks(z) ->
@@ -208,6 +210,10 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
     the rows and the blocks); they replace the first calls of ``equation`` and ``blocks``
     (and ``jacobian``).
 
+    ``aux``: ``equation(z)`` returns ``(E, S, X)``, ``X`` any pytree computed with ``E`` (the
+    known part of the next level's rows, for a march), and the result's ``aux`` is the ``X``
+    of the iterate returned; ``first`` then ends with the ``X`` at ``z0``.
+
     ``unrolled``: the number of first chord steps made as straight-line code (each tested, none
     made once an iterate has passed; a non-finite component of one of their corrections
     leaves its unknown as it was), followed, where they do not reach an iterate that passes,
@@ -227,15 +233,20 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
         done, rel = row_test(e, s, sums, z, rtol, noise)
         return done, rel, jnp.all(done), jnp.max(rel)
 
-    def result(z, done, rel, it, factors, sums):
+    def result(z, done, rel, it, factors, sums, extra):
         return BandedResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it,
-                            ChordJacobian(factors, sums))
+                            ChordJacobian(factors, sums), extra)
+
+    def evaluate(z):
+        out = equation(z)
+        return out if aux else (*out, None)
 
     if first is not None:
-        e0, s0, bands0 = first
+        e0, s0, bands0, *rest = first
+        x0 = rest[0] if aux else None
         factors0, sums0 = factored(*bands0)
     else:
-        e0, s0 = equation(z0)
+        e0, s0, x0 = evaluate(z0)
         if jacobian is None:
             factors0, sums0 = prepare(z0)
         else:
@@ -256,41 +267,41 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
         return jnp.logical_and(jnp.logical_and(~passed, it < max_iter), ~stuck)
 
     if unrolled:
-        z, e, it = z0, e0, jnp.asarray(1)
+        z, e, x, it = z0, e0, x0, jnp.asarray(1)
         for _ in range(min(unrolled, max_iter - 1)):
             go = ~passed
             correction = cyclic_reduction.solve(factors0, e)
             z = jnp.where(go & jnp.isfinite(correction), z - correction, z)
-            e, s = equation(z)
+            e, s, x = evaluate(z)       # at the same z once it has passed
             done, rel, passed, _ = test(e, s, sums0, z)
             it = it + go.astype(it.dtype)
 
         def newton(state):
-            z, e, _, _, it, _, _ = state
+            z, e, _, _, _, it, _, _ = state
             factors, sums = prepare(z)
             z, finite = step(factors, z, e)
-            e, s = equation(z)
+            e, s, x = evaluate(z)
             done, rel, passed, _ = test(e, s, sums, z)
-            return z, e, done, rel, it + 1, ~finite, passed
+            return z, e, x, done, rel, it + 1, ~finite, passed
 
-        z, _, done, rel, it, _, _ = jax.lax.while_loop(
-            going, newton, (z, e, done, rel, it, jnp.asarray(False), passed))
-        return result(z, done, rel, it, factors0, sums0)
+        z, _, x, done, rel, it, _, _ = jax.lax.while_loop(
+            going, newton, (z, e, x, done, rel, it, jnp.asarray(False), passed))
+        return result(z, done, rel, it, factors0, sums0, x)
 
     def chord(state):
-        z, e, factors, sums, _, _, worst, slow, it, _, _ = state
+        z, e, _, factors, sums, _, _, worst, slow, it, _, _ = state
         # refactored at the iterate after a slow step: this step is then Newton's
         factors, sums = jax.lax.cond(slow, lambda: prepare(z), lambda: (factors, sums))
         z, finite = step(factors, z, e)
-        e, s = equation(z)
+        e, s, x = evaluate(z)
         done, rel, passed, worst_new = test(e, s, sums, z)
         slow = ~passed & (worst_new > refresh * worst) & finite
-        return z, e, factors, sums, done, rel, worst_new, slow, it + 1, ~finite, passed
+        return z, e, x, factors, sums, done, rel, worst_new, slow, it + 1, ~finite, passed
 
-    z, _, factors, sums, done, rel, _, _, it, _, _ = jax.lax.while_loop(
-        going, chord, (z0, e0, factors0, sums0, done, rel, worst, jnp.asarray(False),
+    z, _, x, factors, sums, done, rel, _, _, it, _, _ = jax.lax.while_loop(
+        going, chord, (z0, e0, x0, factors0, sums0, done, rel, worst, jnp.asarray(False),
                        jnp.asarray(1), jnp.asarray(False), passed))
-    return result(z, done, rel, it, factors, sums)
+    return result(z, done, rel, it, factors, sums, x)
 
 
 def chord_jacobian_shape(blocks: Callable, z: jax.Array) -> ChordJacobian:

@@ -74,7 +74,8 @@ from .banded import (block_row_sums, block_tridiagonal_dense, block_tridiagonal_
 from . import cyclic_reduction
 from .dependence import dependencies
 
-__all__ = ["covers_both_levels", "level_step"]
+__all__ = ["carries_known", "covers_both_levels", "known_part", "level_step",
+           "level_step_carried"]
 
 DENSE_LIMIT = 256
 """Most unknowns ``(A+1) m`` for which a constant Jacobian is inverted once, at the plan: the
@@ -97,6 +98,7 @@ class _Cells(NamedTuple):
     lower_partials: object   # -> the partials of the low vertices
     lower_and_blocks: object  # -> (partials of the low vertices, blocks[i][q]: (A, m, m))
     cell_blocks: object      # the same blocks of one cell, not vectorized (for the analysis)
+    all_partials: object     # -> the partials of the low vertices, then of the high ones
 
 
 @functools.lru_cache(maxsize=64)
@@ -113,6 +115,7 @@ def _cells(plan) -> _Cells:
 
     grad_low = jax.grad(cell, argnums=low)
     grad_high = jax.grad(cell, argnums=high)
+    grad_all = jax.grad(cell, argnums=low + high)
 
     def blocks(*args):
         """``(∂L/∂y_k for k in low, [[∂²L/∂y_k∂y_l for l in high] for k in low])``."""
@@ -130,7 +133,7 @@ def _cells(plan) -> _Cells:
     def vec(fun):
         return jax.vmap(fun, in_axes=(0,) * n + (None, 0))
 
-    return _Cells(low, high, vec(grad_high), vec(grad_low), vec(blocks), blocks)
+    return _Cells(low, high, vec(grad_high), vec(grad_low), vec(blocks), blocks, vec(grad_all))
 
 
 _STORED = frozenset({
@@ -333,7 +336,7 @@ class _Level:
     once per evaluation and stored (:func:`_stored`; the nonlinear rows, whose cell quantities
     feed the blocks as well as the rows)."""
 
-    def __init__(self, plan, prev, cur, target, j, store: bool = False):
+    def __init__(self, plan, prev, cur, target, j, store: bool = False, known=None):
         self.plan, self.cur, self.target, self.j = plan, cur, target, j
         self.cells = cells = _cells(plan)
         wrap = _stored if store else (lambda fun: fun)
@@ -342,11 +345,14 @@ class _Level:
         self.offsets = offsets = plan.lagrangian.cell.offsets
         self.a_idx = jnp.arange(A)
         self.fixed = _masks(plan)[0]
-        # the partials of the level-j vertices of strip j-1 (all of their arguments known)
-        strip = (prev, cur)
-        values = [strip[dj][da : da + A] for dj, da in offsets]
-        terms = wrap(cells.upper_partials)(*values, j - 1, self.a_idx)
-        self.known, self.known_scale = _scatter(terms, [offsets[k][1] for k in cells.high], A)
+        # the partials of the level-j vertices of strip j-1 (all of their arguments known),
+        # unless the previous step computed them (``known``: see :meth:`rows_and_next`)
+        if known is None:
+            strip = (prev, cur)
+            values = [strip[dj][da : da + A] for dj, da in offsets]
+            terms = wrap(cells.upper_partials)(*values, j - 1, self.a_idx)
+            known = _scatter(terms, [offsets[k][1] for k in cells.high], A)
+        self.known, self.known_scale = known
 
     def _values(self, u):
         A = self.plan.grid.A
@@ -370,6 +376,19 @@ class _Level:
     def blocks(self, u):
         """``(L, D, U)`` at ``u``."""
         return self.full(u)[2]
+
+    def rows_and_next(self, u):
+        """``(E, S, known)``: the rows and their scales, and from the same evaluation of the
+        cells the partials of their level-``j+1`` vertices at ``u``, scattered to the rows
+        (with their magnitudes): the known part of the rows of step ``j+1`` if ``u`` is the
+        level, which that step then need not compute (a march of nonlinear rows carries it:
+        :func:`level_step_carried`)."""
+        parts = self._wrap(self.cells.all_partials)(*self._values(u), self.j, self.a_idx)
+        low = len(self.cells.low)
+        rows, scale = self._finish(u, parts[:low])
+        nxt = _scatter(parts[low:], [self.offsets[k][1] for k in self.cells.high],
+                       self.plan.grid.A)
+        return rows, scale, nxt
 
     def cell_quantities(self, u):
         """The partials of the level-``j`` vertices of each cell of strip ``j`` and their
@@ -467,17 +486,31 @@ def _implicit_solve(plan, st: _Structure):
     return solve
 
 
-def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False):
-    """``(φ^{j-1}, φ^j) -> (φ_A^j, φ^{j+1})`` and diagnostics, as the triangle step returns
-    them (``φ_A^j`` is unchanged here)."""
+def _target(plan, cur, j, left_vals, right_vals):
+    """The prescribed values of level ``j+1`` at the sides, zero elsewhere, and the mask."""
     A = plan.grid.A
-    st = _structure(plan)
     fixed = _masks(plan)[0]
     target = jnp.zeros_like(cur)
     if fixed[0]:
         target = target.at[0].set(left_vals[j + 1])
     if fixed[A]:
         target = target.at[A].set(right_vals[j + 1])
+    return target, fixed
+
+
+def _outputs(cur, u, converged, rel, it, fixed, details):
+    ok = converged | fixed
+    rel = jnp.where(fixed, 0.0, rel)
+    if details:
+        return ok, rel
+    return cur[-1], u, jnp.all(ok), jnp.max(rel), it
+
+
+def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False):
+    """``(φ^{j-1}, φ^j) -> (φ_A^j, φ^{j+1})`` and diagnostics, as the triangle step returns
+    them (``φ_A^j`` is unchanged here)."""
+    st = _structure(plan)
+    target, fixed = _target(plan, cur, j, left_vals, right_vals)
     if st.linear:
         level = _Level(plan, prev, cur, target, j)
         guess = jnp.where(fixed[:, None], target, 2.0 * cur - prev)
@@ -485,8 +518,37 @@ def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False)
     else:
         u, converged, rel, it = _implicit_solve(plan, st)(prev, cur, target, j)
         converged, it = converged > 0.5, it.astype(jnp.int32)
-    ok = converged | fixed
-    rel = jnp.where(fixed, 0.0, rel)
-    if details:
-        return ok, rel
-    return cur[A], u, jnp.all(ok), jnp.max(rel), it
+    return _outputs(cur, u, converged, rel, it, fixed, details)
+
+
+def carries_known(plan) -> bool:
+    """Whether a march of this plan carries the known part of the rows from step to step
+    (:func:`level_step_carried`): the nonlinear rows, whose known part costs a transcendental
+    evaluation of the cells that the previous step's last evaluation has already made."""
+    return not _structure(plan).linear
+
+
+def known_part(plan, prev, cur, j):
+    """The known part of the rows of step ``j`` (the partials of the level-``j`` vertices of
+    strip ``j - 1``, with their magnitudes), as :func:`level_step_carried` takes it."""
+    level = _Level(plan, prev, cur, jnp.zeros_like(cur), j, store=True)
+    return level.known, level.known_scale
+
+
+def level_step_carried(plan, prev, cur, j, left_vals, right_vals, known):
+    """:func:`level_step` for nonlinear rows, given the known part of its rows (from
+    :func:`known_part`, or from the previous step) and returning that of the next step as
+    well: ``(φ_A^j, φ^{j+1}, ok, rel, iterations, known^{j+1})``. Its level equals
+    :func:`level_step`'s to the rounding of a differently compiled program; it is not
+    differentiable (the march's steps are not: :func:`level_step` is, through the implicit
+    function)."""
+    target, fixed = _target(plan, cur, j, left_vals, right_vals)
+    level = _Level(plan, prev, cur, target, j, store=True, known=known)
+    guess = jnp.where(fixed[:, None], target, 2.0 * cur - prev)
+    e, s, bands = level.full(guess)
+    # (the guess's own known part of the next step is needed only if no step is made)
+    first = (e, s, bands, level.rows_and_next(guess)[2])
+    res = chord_banded(level.rows_and_next, level.blocks, guess, plan.rtol, plan.max_iter,
+                       first=first, unrolled=2, aux=True)
+    return (*_outputs(cur, res.z, res.converged, res.residual, res.iterations, fixed, False),
+            res.aux)

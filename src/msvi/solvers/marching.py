@@ -45,7 +45,8 @@ from ..errors import march_failure
 from ..grid import TRIANGLE, Grid
 from ..lagrangian import DiscreteLagrangian
 from .boundary import Natural, prescribed_values
-from .level_step import covers_both_levels, level_step
+from .level_step import (carries_known, covers_both_levels, known_part, level_step,
+                         level_step_carried)
 from .newton import newton, newton_blocks
 
 __all__ = ["MarchResult", "flow", "march", "plan_for"]
@@ -187,6 +188,21 @@ def _failed_node(plan: _Plan, prev, cur, j, left_vals, right_vals):
 
 @functools.partial(jax.jit, static_argnums=0)
 def _run_chunk(plan: _Plan, prev, cur, js, left_vals, right_vals):
+    """The steps ``js`` of a chunk. Nonlinear rows of a rectangle cell carry the known part of
+    each step's rows from the step before (:func:`~msvi.solvers.level_step.level_step_carried`);
+    a chunk computes it at its first step, so a march resumed at a chunk's end starts the
+    next chunk as the uninterrupted march does."""
+    if plan.lagrangian.cell is not TRIANGLE and carries_known(plan):
+        def carried(carry, j):
+            prev, cur, known = carry
+            v, nxt, ok, rel, its, known = level_step_carried(plan, prev, cur, j, left_vals,
+                                                             right_vals, known)
+            return (cur, nxt, known), (v, nxt, ok, rel, its)
+
+        known = known_part(plan, prev, cur, js[0])
+        (prev, cur, _), out = jax.lax.scan(carried, (prev, cur, known), js)
+        return prev, cur, out
+
     def body(carry, j):
         prev, cur = carry
         v, nxt, ok, rel, its = _step(plan, prev, cur, j, left_vals, right_vals)
