@@ -69,9 +69,9 @@ import jax.numpy as jnp
 import numpy as np
 from jax.extend import core
 
+from . import cyclic_reduction
 from .banded import (block_row_sums, block_tridiagonal_dense, block_tridiagonal_solve,
                      chord_banded, row_test)
-from . import cyclic_reduction
 from .dependence import dependencies
 
 __all__ = ["carries_known", "covers_both_levels", "known_part", "level_step",
@@ -447,10 +447,10 @@ def _iterate(plan, st: _Structure, level: _Level, guess):
 
 
 def _iterate_nonlinear(plan, st: _Structure, level: _Level, guess):
-    """:func:`_iterate` for rows nonlinear in ``u``: the chord iteration of
+    """:func:`_iterate` for rows nonlinear in ``u``: two chord steps of
     :func:`~msvi.solvers.banded.chord_banded` from the blocks at the guess (computed with the
-    first rows, their cell quantities shared), factored by cyclic reduction, evaluated again
-    only when the contraction slows."""
+    first rows, their cell quantities shared), factored by cyclic reduction, then Newton
+    steps where two do not suffice."""
     first = level.full(guess)
     res = chord_banded(level.rows, level.blocks, guess, plan.rtol, plan.max_iter, first=first,
                        unrolled=2)
