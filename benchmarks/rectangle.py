@@ -11,7 +11,9 @@ Newton), the trapezoidal and the midpoint rectangle schemes (implicit across a: 
 block-tridiagonal Newton solve per step), the Newton iterations per step, and the ratios to
 the triangle step. With ``--previous REV`` the rectangle rules run also with the level step
 (``src/msvi/solvers/level_step.py``) of the git revision ``REV``, in the same process, their
-repeats alternating with the others, and the largest difference of the two marches is printed.
+repeats alternating with the others, and the largest difference of the two marches is printed
+(the previous step's march computes the known part of each step's rows itself, as that
+revision's march did; see ``level_step_carried``).
 
 Cost per unit of accuracy: the moving kink (velocity 0.5, exact solution), prescribed ends,
 Δt = Δs/2, marched to t = 4 on four grids (Δs = 0.2 .. 0.025); for each scheme the wall time
@@ -136,7 +138,7 @@ def main() -> None:
     }
     print(f"A = {args.A} elements, {args.steps} steps, dt = {dt:g}, ds = {ds:g}; "
           f"best of {args.repeat}")
-    present = marching.level_step
+    present, carries = marching.level_step, marching.carries_known
     previous = previous_level_step(args.previous) if args.previous else None
     versions = {"": present}
     if previous is not None:
@@ -159,10 +161,13 @@ def main() -> None:
                                               chunk=grid.N)
 
                 marching.level_step = step
+                if tag:   # the previous step computes the known part of its rows itself
+                    marching.carries_known = lambda plan: False
                 try:
                     result = run()  # compiles
                 finally:
                     marching.level_step = present
+                    marching.carries_known = carries
                 iterations[name, rule + tag] = int(result.iterations.max())
                 results[name, rule + tag] = result.phi
                 runs[name, rule + tag] = run
