@@ -29,13 +29,14 @@ class NewtonError(RuntimeError):
 
 
 def march_failure(node: tuple[int, int], residual: float, iterations: int, rtol: float,
-                  level_name: str, phi: np.ndarray) -> NewtonError:
+                  level_name: str, phi: np.ndarray, kept: str | None = None) -> NewtonError:
     """The error of a march whose local solve at ``node`` failed; ``phi`` holds the levels
-    (slices) computed before the failed step."""
-    kept = phi.shape[0] - 1
+    (slices) computed before the failed step, ``0..`` unless ``kept`` says which they are."""
+    if kept is None:
+        kept = f"{level_name}s 0..{phi.shape[0] - 1}"
     return NewtonError(
         f"Newton failed at node (j, a) = {node} after {iterations} iterations: relative "
-        f"residual {residual:.3e} > rtol = {rtol:g}; {level_name}s 0..{kept} are kept in .phi",
+        f"residual {residual:.3e} > rtol = {rtol:g}; {kept} are kept in .phi",
         node=node, residual=residual, iterations=iterations, phi=phi)
 
 

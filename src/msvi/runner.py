@@ -69,7 +69,7 @@ def _beam_figures(beam, solution) -> dict:
     from .grid import RECTANGLE, TRIANGLE
     from .lie import lie_momentum_maps
     from .lie.rectangle import rectangle_momentum_maps
-    from .models.beam import momentum_maps, space_energy, strain_range, time_energy
+    from .models.beam import energy_and_scale, momentum_maps, strain_range
     from .structure.momentum import rectangle_sum
 
     grid, g = solution.grid, solution.phi
@@ -81,11 +81,10 @@ def _beam_figures(beam, solution) -> dict:
         cell, maps = RECTANGLE, rectangle_momentum_maps
     value, scale = rectangle_sum(maps(beam.lagrangian, grid, g, xi=xi, eta=eta), cell, grid)
     space = solution.method.startswith("lie space")
-    energy = space_energy if space else time_energy
     J, Js = (JN, sn) if space else (JL, sl)
     # the energy's variation relative to the magnitudes of its terms (the energy itself can
     # be zero: a cantilever released from rest at the height of zero potential)
-    E, E_scale = energy(beam, grid, g), energy(beam, grid, g, magnitudes=True)
+    E, E_scale = energy_and_scale(beam, grid, g, space=space)
     return {
         "momentum_map": "J_N" if space else "J_L",
         "momentum_map_drift": float(np.abs(J - J[0]).max() / np.abs(Js).max()),

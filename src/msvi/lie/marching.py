@@ -334,12 +334,9 @@ def _march_saving(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max
             j = start + good
             a = _failure_node(plan, begin, start, j, lv, rv)
             kept = levels[levels < j]
-            raise NewtonError(
-                f"Newton failed at node (j, a) = {(j, a)} after {int(its[good])} iterations: "
-                f"relative residual {float(rel[good]):.3e} > rtol = {rtol:g}; the levels "
-                f"{_kept_levels(kept)} (save_every = {s}) are kept in .phi",
-                node=(j, a), residual=float(rel[good]), iterations=int(its[good]),
-                phi=g[: kept.size].copy())
+            raise march_failure((j, a), float(rel[good]), int(its[good]), rtol, "level",
+                                g[: kept.size].copy(),
+                                kept=f"the levels {_kept_levels(kept)} (save_every = {s})")
         if count < chunk:
             break
     if (N - 1) % chunk == 0:

@@ -411,7 +411,8 @@ def _iterate(plan, st: _Structure, level: _Level, guess):
     """Correct and test until every row passes (at most ``max_iter`` evaluations); returns
     ``(u, converged, rel, evaluations)``, ``u`` the last level tested."""
     if not st.linear:
-        return _iterate_nonlinear(plan, st, level, guess)
+        res = _iterate_nonlinear(plan, level, guess)
+        return res.z, res.converged, res.residual, res.iterations
     rtol, max_iter = plan.rtol, plan.max_iter
     if st.constant:
         factors, row_sums = st.inverse, st.row_sums
@@ -446,15 +447,20 @@ def _iterate(plan, st: _Structure, level: _Level, guess):
     return u, jnp.logical_and(done, jnp.isfinite(rel)), rel, it
 
 
-def _iterate_nonlinear(plan, st: _Structure, level: _Level, guess):
+def _iterate_nonlinear(plan, level: _Level, guess, carry: bool = False):
     """:func:`_iterate` for rows nonlinear in ``u``: two chord steps of
     :func:`~msvi.solvers.banded.chord_banded` from the blocks at the guess (computed with the
     first rows, their cell quantities shared), factored by cyclic reduction, then Newton
-    steps where two do not suffice."""
-    first = level.full(guess)
-    res = chord_banded(level.rows, level.blocks, guess, plan.rtol, plan.max_iter, first=first,
-                       unrolled=2)
-    return res.z, res.converged, res.residual, res.iterations
+    steps where two do not suffice. With ``carry`` the result's ``aux`` is the known part of
+    the next step's rows (:meth:`_Level.rows_and_next`)."""
+    e, s, bands = level.full(guess)
+    if carry:
+        # (the guess's own known part of the next step is needed only if no step is made)
+        equation, first = level.rows_and_next, (e, s, bands, level.rows_and_next(guess)[2])
+    else:
+        equation, first = level.rows, (e, s, bands)
+    return chord_banded(equation, level.blocks, guess, plan.rtol, plan.max_iter, first=first,
+                        unrolled=2, aux=carry)
 
 
 def _implicit_solve(plan, st: _Structure):
@@ -545,10 +551,6 @@ def level_step_carried(plan, prev, cur, j, left_vals, right_vals, known):
     target, fixed = _target(plan, cur, j, left_vals, right_vals)
     level = _Level(plan, prev, cur, target, j, store=True, known=known)
     guess = jnp.where(fixed[:, None], target, 2.0 * cur - prev)
-    e, s, bands = level.full(guess)
-    # (the guess's own known part of the next step is needed only if no step is made)
-    first = (e, s, bands, level.rows_and_next(guess)[2])
-    res = chord_banded(level.rows_and_next, level.blocks, guess, plan.rtol, plan.max_iter,
-                       first=first, unrolled=2, aux=True)
+    res = _iterate_nonlinear(plan, level, guess, carry=True)
     return (*_outputs(cur, res.z, res.converged, res.residual, res.iterations, fixed, False),
             res.aux)

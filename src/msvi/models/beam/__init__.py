@@ -1,11 +1,11 @@
 """The geometrically exact beam in SE(3) (Sec. 5)."""
 
 from .density import E6, Beam
-from .diagnostics import momentum_maps, space_energy, strain_range, time_energy
+from .diagnostics import energy_and_scale, momentum_maps, space_energy, strain_range, time_energy
 from .section import CrossSection, Material
 from .seed import XI_0, XI_1, seed_end_motion
 from .shapes import advance, from_strain, straight
 
-__all__ = ["E6", "Beam", "CrossSection", "Material", "advance", "from_strain",
+__all__ = ["E6", "Beam", "CrossSection", "Material", "advance", "energy_and_scale", "from_strain",
            "momentum_maps", "seed_end_motion", "space_energy", "straight", "strain_range",
            "time_energy", "XI_0", "XI_1"]

@@ -28,7 +28,7 @@ from ...lie.momentum import lie_momentum_maps
 from ...structure.evolution import space_momenta, time_momenta
 from .density import E6, Beam
 
-__all__ = ["time_energy", "space_energy", "momentum_maps", "strain_range"]
+__all__ = ["energy_and_scale", "time_energy", "space_energy", "momentum_maps", "strain_range"]
 
 
 def _rectangle_rates(beam, grid, g):
@@ -50,51 +50,47 @@ def _rectangle_quadrature(beam, density, g, xi, eta):
     return 0.25 * sum(density(gk, x, e) for gk, (x, e) in zip(gs, pairs, strict=True))
 
 
-def _total(terms, magnitudes: bool):
-    return sum(jnp.abs(t) for t in terms) if magnitudes else sum(terms)
-
-
-def time_energy(beam: Beam, grid: Grid, g, magnitudes: bool = False) -> np.ndarray:
-    """``E_L`` (5.4) at each level ``j = 0..N-1`` (rectangles: of each strip of cells).
-
-    ``magnitudes=True``: the same sums of the magnitudes of the terms, ``Σ Δs (K + Φ + |Π|)``,
-    the scale against which a variation of ``E_L`` is small or large (``E_L`` itself can be
-    zero: a beam at rest at the height of zero potential)."""
-    lag = beam.lagrangian
-
-    def terms(gk, x, e):
-        return beam.kinetic(x), beam.strain_energy(e), beam.potential(gk)
-
-    if beam.quadrature != "triangle":
-        g, xi, eta = _rectangle_rates(beam, grid, g)
-        density = _rectangle_quadrature(
-            beam, lambda gk, x, e: _total(terms(gk, x, e), magnitudes), g, xi, eta)
-        return np.asarray(grid.ds * jnp.sum(density, axis=1))
-    xi = velocities(lag, grid, g)[:, :-1]
-    eta = strains(lag, grid, g)[:-1]
-    density = _total(terms(jnp.asarray(g)[:-1, :-1], xi, eta), magnitudes)
-    return np.asarray(grid.ds * jnp.sum(density, axis=1))
-
-
-def space_energy(beam: Beam, grid: Grid, g, magnitudes: bool = False) -> np.ndarray:
-    """``E_N`` (5.5) at each slice ``a = 0..A-1`` (rectangles: of each slice strip);
-    ``magnitudes=True``: the sums of the magnitudes of its terms, as for :func:`time_energy`."""
+def energy_and_scale(beam: Beam, grid: Grid, g, space: bool = False):
+    """``(E, S)``: the energy ``E_L`` (5.4) at each level ``j = 0..N-1`` (with ``space``:
+    ``E_N`` (5.5) at each slice ``a = 0..A-1``; rectangles: of each strip of cells), and the
+    same sums of the magnitudes of its terms (``Σ Δs (K + Φ + |Π|)`` for ``E_L``), the scale
+    against which a variation of the energy is small or large (the energy itself can be
+    zero: a beam at rest at the height of zero potential). One evaluation of the terms."""
     lag = beam.lagrangian
     e6 = jnp.asarray(E6)
 
     def terms(gk, x, e):
+        if not space:
+            return beam.kinetic(x), beam.strain_energy(e), beam.potential(gk)
         axial = jnp.sum(jnp.asarray(beam.stiffness) * (e - e6) * e6, axis=-1)
         return -beam.kinetic(x), -axial, -beam.strain_energy(e), beam.potential(gk)
 
+    def both(gk, x, e):
+        t = terms(gk, x, e)
+        return jnp.stack([sum(t), sum(jnp.abs(term) for term in t)])
+
     if beam.quadrature != "triangle":
         g, xi, eta = _rectangle_rates(beam, grid, g)
-        density = _rectangle_quadrature(
-            beam, lambda gk, x, e: _total(terms(gk, x, e), magnitudes), g, xi, eta)
-        return np.asarray(grid.dt * jnp.sum(density, axis=0))
-    xi = velocities(lag, grid, g)[:, :-1]
-    eta = strains(lag, grid, g)[:-1]
-    density = _total(terms(jnp.asarray(g)[:-1, :-1], xi, eta), magnitudes)
-    return np.asarray(grid.dt * jnp.sum(density, axis=0))
+        density = _rectangle_quadrature(beam, both, g, xi, eta)
+    else:
+        xi = velocities(lag, grid, g)[:, :-1]
+        eta = strains(lag, grid, g)[:-1]
+        density = both(jnp.asarray(g)[:-1, :-1], xi, eta)
+    # a sum over the nodes of each level (Δs), or of each slice (Δt)
+    E, S = (grid.dt * jnp.sum(density, axis=1)) if space else (grid.ds * jnp.sum(density, axis=2))
+    return np.asarray(E), np.asarray(S)
+
+
+def time_energy(beam: Beam, grid: Grid, g, magnitudes: bool = False) -> np.ndarray:
+    """``E_L`` (5.4) at each level ``j = 0..N-1`` (rectangles: of each strip of cells);
+    ``magnitudes=True``: the sums of the magnitudes of its terms (:func:`energy_and_scale`)."""
+    return energy_and_scale(beam, grid, g)[int(bool(magnitudes))]
+
+
+def space_energy(beam: Beam, grid: Grid, g, magnitudes: bool = False) -> np.ndarray:
+    """``E_N`` (5.5) at each slice ``a = 0..A-1`` (rectangles: of each slice strip);
+    ``magnitudes=True``: the sums of the magnitudes of its terms (:func:`energy_and_scale`)."""
+    return energy_and_scale(beam, grid, g, space=True)[int(bool(magnitudes))]
 
 
 def momentum_maps(beam: Beam, grid: Grid, g, xi=None, eta=None):
