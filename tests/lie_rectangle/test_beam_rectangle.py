@@ -157,17 +157,17 @@ def test_seed_space_stepping_with_rectangles():
     from msvi import NewtonError
     from msvi.models.beam import momentum_maps
 
-    for q, node in (("triangle", (34, 2)), ("trapezoidal", (34, 2)), ("midpoint", (None, 1))):
+    failures = {}
+    for q in ("triangle", "trapezoidal", "midpoint"):
         spec = copy.deepcopy(SPECS["seed-beam"])
         spec["quadrature"] = q
         with pytest.raises(NewtonError) as info:
             build(spec).run()
-        if node[0] is None:
-            # the midpoint rule's first slice diverges (residual near 1): the row named, that
-            # of the largest residual of the diverged iterate, moves with the rounding
-            assert info.value.node[1] == node[1] and info.value.residual > 0.5
-        else:
-            assert info.value.node == node
+        failures[q] = info.value
+    assert failures["triangle"].node == failures["trapezoidal"].node == (34, 2)
+    # the midpoint rule's first slice diverges (residual near 1): the row named, that of the
+    # largest residual of the diverged iterate, moves with the rounding
+    assert failures["midpoint"].node[1] == 1 and failures["midpoint"].residual > 0.5
     spec = copy.deepcopy(SPECS["seed-beam"])
     spec["quadrature"] = "trapezoidal"
     spec["initial"]["deviation"] = 0.3
