@@ -27,7 +27,6 @@ that ``|R| / scale`` is a relative residual independent of the units of ``L_d``.
 
 from __future__ import annotations
 
-import functools
 
 import jax
 import jax.numpy as jnp
@@ -91,7 +90,7 @@ def partials(lagrangian: DiscreteLagrangian, grid: Grid, phi) -> tuple[jax.Array
     return _partials(lagrangian, grid, _flat(lagrangian, grid, phi))
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
+@jax.jit
 def _partials(lagrangian: DiscreteLagrangian, grid: Grid, flat):
     n = lagrangian.cell.n_vertices
     grad = jax.grad(lagrangian.flat(), argnums=tuple(range(n)))

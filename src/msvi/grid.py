@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from .pytree import register
+
 __all__ = ["Cell", "TRIANGLE", "RECTANGLE", "Grid", "time_slice", "space_slice"]
 
 
@@ -77,7 +79,10 @@ class Grid:
         ds: space step ``Δs > 0``.
         t0, s0: coordinates of the node ``(0, 0)``.
 
-    The grid is hashable, so it can be a static argument of ``jax.jit``.
+    The grid is hashable, so it can be a static argument of ``jax.jit``. It is also a pytree
+    whose leaves are ``dt, ds, t0, s0`` and whose static data are ``N, A``: a march compiled
+    for one grid runs any other grid of the same ``N, A`` (the steps are traced values).
+    Only a grid of concrete numbers is validated.
     """
 
     N: int
@@ -145,6 +150,9 @@ class Grid:
             )
         check_finite(arr, name)
         return arr
+
+
+register(Grid, data=("dt", "ds", "t0", "s0"), static=("N", "A"))
 
 
 def check_finite(arr: np.ndarray, name: str) -> None:

@@ -16,6 +16,7 @@ differentiation, vectorized over all cells of a grid.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections.abc import Callable
@@ -26,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .grid import TRIANGLE, Cell, Grid
+from .pytree import register
 
 __all__ = ["DiscreteLagrangian"]
 
@@ -61,8 +63,15 @@ class DiscreteLagrangian:
             vectorized Newton iteration. ``None`` detects it from the exact autodiff mixed
             derivative at random points.
         name: a label for reports.
+        params: the model's parameters, any pytree of arrays (e.g. ``{"c": 1.0, "m": 0.5}``),
+            or ``None``. With parameters the density takes them as its last argument,
+            ``density(y0, y1, y2, dt, ds, params)`` (``..., j, a, params)`` when explicit).
 
     Instances compare by identity and are hashable, so they can be static ``jit`` arguments.
+    A density is also a pytree (:mod:`msvi.pytree`): its leaves are ``params``, its static
+    data the function, fiber shape, cell and flags. The marches take it as data, so a march
+    compiled for one density runs every density of the same function and new ``params``
+    without compiling again, and derivatives with respect to ``params`` flow through them.
     """
 
     density: Density
@@ -71,6 +80,7 @@ class DiscreteLagrangian:
     explicit: bool = False
     split: bool | None = None
     name: str = "density"
+    params: Any = None
 
     def __post_init__(self) -> None:
         if not callable(self.density):
@@ -97,18 +107,29 @@ class DiscreteLagrangian:
                 f"got {len(values)}"
             )
         if self.explicit:
-            return self.density(*values, dt, ds, j, a)
-        return self.density(*values, dt, ds)
+            return self.density(*values, dt, ds, j, a, *self.extra)
+        return self.density(*values, dt, ds, *self.extra)
+
+    @property
+    def extra(self) -> tuple:
+        """The trailing arguments of the density: ``(params,)``, or ``()`` without them."""
+        return () if self.params is None else (self.params,)
+
+    def with_params(self, params) -> DiscreteLagrangian:
+        """The same density with other parameters (not checked again: the structure is the
+        same; ``params`` may be traced values)."""
+        return with_params(self, params)
 
     def flat(self) -> Callable[..., jax.Array]:
         """``L_d(y_0, ..., y_{n-1}, dt, ds, j, a)`` on flattened values ``y_k: (m,)``."""
         shape = self.fiber_shape
-        density, explicit = self.density, self.explicit
+        density, explicit, extra = self.density, self.explicit, self.extra
 
         def f(*args):
             *ys, dt, ds, j, a = args
             ys = [jnp.reshape(y, shape) for y in ys]
-            out = density(*ys, dt, ds, j, a) if explicit else density(*ys, dt, ds)
+            out = (density(*ys, dt, ds, j, a, *extra) if explicit
+                   else density(*ys, dt, ds, *extra))
             return jnp.asarray(out, dtype=jnp.float64).reshape(())
 
         return f
@@ -138,19 +159,8 @@ class DiscreteLagrangian:
                 f"transposition of {self.cell.name} densities: the cell {offsets} is not "
                 f"symmetric under (dj, da) -> (da, dj)")
         perm = tuple(offsets.index(o) for o in swapped_offsets)
-        density, explicit = self.density, self.explicit
-        if explicit:
-            def swapped(*args):
-                *ys, dt, ds, j, a = args
-                return density(*(ys[p] for p in perm), ds, dt, a, j)
-        else:
-            def swapped(*args):
-                *ys, dt, ds = args
-                return density(*(ys[p] for p in perm), ds, dt)
-        return DiscreteLagrangian(
-            swapped, self.fiber_shape, cell=self.cell, explicit=explicit, split=self.split,
-            name=f"{self.name} (transposed)",
-        )
+        return replaced(self, density=Transposed(self.density, perm, self.explicit),
+                        name=f"{self.name} (transposed)")
 
     # -- checks -----------------------------------------------------------------------------
 
@@ -160,12 +170,13 @@ class DiscreteLagrangian:
     def _check_scalar(self) -> None:
         y = jax.ShapeDtypeStruct((self.fiber_size,), jnp.float64)
         shape = self.fiber_shape
-        density, explicit = self.density, self.explicit
+        density, explicit, extra = self.density, self.explicit, self.extra
 
         def raw(*args):
             *ys, dt, ds, j, a = args
             ys = [jnp.reshape(v, shape) for v in ys]
-            return density(*ys, dt, ds, j, a) if explicit else density(*ys, dt, ds)
+            return (density(*ys, dt, ds, j, a, *extra) if explicit
+                    else density(*ys, dt, ds, *extra))
 
         try:
             out = jax.eval_shape(raw, *self._probe_args([y] * self.cell.n_vertices))
@@ -198,6 +209,48 @@ class DiscreteLagrangian:
             if not np.all(block == 0.0):
                 return False
         return True
+
+
+register(DiscreteLagrangian, data=("params",),
+         static=("density", "fiber_shape", "cell", "explicit", "split"), labels=("name",))
+
+
+@dataclasses.dataclass(frozen=True)
+class Transposed:
+    """The density of the transposed problem: ``L'_d(y'; dt', ds', j', a', ...) =
+    L_d(y'_{π(0)}, ..., y'_{π(n-1)}; ds', dt', a', j', ...)`` (``perm = π``; the trailing
+    arguments, e.g. ``params``, passed on). A value: two transpositions of the same function
+    are equal, so they share compiled programs."""
+
+    density: Callable
+    perm: tuple[int, ...]
+    explicit: bool
+
+    def __call__(self, *args):
+        n = len(self.perm)
+        ys, rest = args[:n], args[n:]
+        values = tuple(ys[p] for p in self.perm)
+        if self.explicit:
+            dt, ds, j, a, *extra = rest
+            return self.density(*values, ds, dt, a, j, *extra)
+        dt, ds, *extra = rest
+        return self.density(*values, ds, dt, *extra)
+
+
+def replaced(obj, **fields):
+    """A copy of the frozen density ``obj`` with ``fields`` replaced, without its constructor's
+    checks (for values that keep what was checked: new ``params``, possibly traced, or the
+    transposition of a checked density) and without the cached transposition."""
+    new = copy.copy(obj)
+    new.__dict__.pop("_transposed", None)
+    for name, value in fields.items():
+        object.__setattr__(new, name, value)
+    return new
+
+
+def with_params(density, params):
+    """``density`` with other ``params`` (:func:`replaced`)."""
+    return replaced(density, params=params)
 
 
 def cached_transpose(density):

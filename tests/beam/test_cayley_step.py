@@ -9,7 +9,7 @@ import pytest
 from msvi import Grid
 from msvi.lie import Exponential, lie_time_stepping, se3
 from msvi.models.beam import Beam, CrossSection, Material, straight
-from msvi.models.beam.cayley_step import CayleyBeamStep
+from msvi.models.beam.params import beam_params
 from msvi.models.beam.scenarios import SPECS, build
 
 
@@ -42,9 +42,9 @@ def test_local_solve_key_of_the_beam_march():
         build(spec)
 
 
-def test_closed_form_step_needs_the_translational_inertia_rho_A():
+def test_beam_params_need_the_translational_inertia_rho_A():
     with pytest.raises(ValueError, match=r"rho A = 2\.0"):
-        CayleyBeamStep((1.0, 1.0, 2.0, 3.0, 3.0, 3.0), (1.0,) * 6, (0.0, 0.0, 0.0), 2.0)
+        beam_params((1.0, 1.0, 2.0, 3.0, 3.0, 3.0), (1.0,) * 6, (0.0, 0.0, 0.0), 2.0)
 
 
 

@@ -87,13 +87,9 @@ def test_both_ends_prescribed():
 
 
 def test_only_the_trapezoidal_rule_takes_a_closed_form_step():
-    step = CayleyTrapezoidalBeamStep((1.0, 1.0, 2.0, 3.0, 3.0, 3.0), (1.0,) * 6,
-                                     (0.0, 0.0, 0.0), 3.0)
+    step = CayleyTrapezoidalBeamStep()
     midpoint = Beam(Material.rubber(), CrossSection.square(0.01), quadrature="midpoint")
     lag = midpoint.lagrangian
     with pytest.raises(ValueError, match="quadrature 'midpoint'"):
         LieRectangleLagrangian(lag.lagrangian, lag.retraction, "midpoint",
-                               closed_form_step=step)
-    with pytest.raises(ValueError, match=r"rho A = 2\.0"):
-        CayleyTrapezoidalBeamStep((1.0, 1.0, 2.0, 3.0, 3.0, 3.0), (1.0,) * 6,
-                                  (0.0, 0.0, 0.0), 2.0)
+                               closed_form_step=step, params=lag.params)

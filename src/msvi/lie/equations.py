@@ -13,7 +13,6 @@ its sides the natural conditions (4.8) (``a = 0, A``), (4.9) (``j = 0, N``), and
 
 from __future__ import annotations
 
-import functools
 
 import jax
 import jax.numpy as jnp
@@ -64,7 +63,7 @@ def cell_terms(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None):
     return _cell_terms(lagrangian, grid, g, xi, eta)
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
+@jax.jit
 def _cell_terms(lagrangian: LieLagrangian, grid: Grid, g, xi, eta):
     j, a = jnp.meshgrid(jnp.arange(grid.N), jnp.arange(grid.A), indexing="ij")
 

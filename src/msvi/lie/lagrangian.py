@@ -30,7 +30,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..lagrangian import cached_transpose
+from ..lagrangian import cached_transpose, replaced, with_params
+from ..pytree import register
 from .retractions import Retraction
 
 __all__ = ["LieLagrangian"]
@@ -70,7 +71,14 @@ class LieLagrangian(OnGroup):
             :class:`msvi.models.beam.cayley_step.CayleyBeamStep`): a callable with the
             contract of ``msvi.lie.marching._step``, used by
             :func:`~msvi.lie.marching.lie_time_stepping` with ``closed_form=True``. It must
-            solve the same equations as the generic step.
+            solve the same equations as the generic step, and compare equal to every step
+            built the same way (it is part of the key of the compiled march).
+        params: the model's parameters (any pytree of arrays) or ``None``; with parameters
+            the density takes them last, ``density(g, xi, eta, dt, ds, params)``.
+
+    A density is a pytree (:mod:`msvi.pytree`) whose leaves are ``params``: the marches take
+    it as data, so one compiled march serves every density of the same function (a new
+    material is new ``params``, not a new program).
     """
 
     density: Callable
@@ -79,6 +87,7 @@ class LieLagrangian(OnGroup):
     invariant: bool = False
     name: str = "lie density"
     closed_form_step: Callable | None = None
+    params: object = None
 
     def __post_init__(self) -> None:
         if not callable(self.density):
@@ -88,9 +97,14 @@ class LieLagrangian(OnGroup):
         self._check()
 
     def __call__(self, g, xi, eta, dt, ds, j=0, a=0):
+        extra = () if self.params is None else (self.params,)
         if self.explicit:
-            return self.density(g, xi, eta, dt, ds, j, a)
-        return self.density(g, xi, eta, dt, ds)
+            return self.density(g, xi, eta, dt, ds, j, a, *extra)
+        return self.density(g, xi, eta, dt, ds, *extra)
+
+    def with_params(self, params) -> LieLagrangian:
+        """The same density with other parameters (not checked again; may be traced)."""
+        return with_params(self, params)
 
     def _check(self) -> None:
         n, d = self.matrix_size, self.dim
@@ -159,12 +173,26 @@ class LieLagrangian(OnGroup):
     def _make_transposed(self) -> LieLagrangian:
         """The density of the space evolution: ``l̄'(g, ξ', η'; dt', ds') = l̄(g, η', ξ'; ds', dt')``
         (time and space exchanged, as for :meth:`msvi.DiscreteLagrangian.transposed`)."""
-        density, explicit = self.density, self.explicit
-        if explicit:
-            def swapped(g, xi, eta, dt, ds, j, a):
-                return density(g, eta, xi, ds, dt, a, j)
-        else:
-            def swapped(g, xi, eta, dt, ds):
-                return density(g, eta, xi, ds, dt)
-        return LieLagrangian(swapped, self.retraction, explicit=explicit,
-                             invariant=self.invariant, name=f"{self.name} (transposed)")
+        return replaced(self, density=SwappedRates(self.density, self.explicit),
+                        name=f"{self.name} (transposed)", closed_form_step=None)
+
+
+register(LieLagrangian, data=("params",),
+         static=("density", "retraction", "explicit", "invariant", "closed_form_step"),
+         labels=("name",))
+
+
+@dataclasses.dataclass(frozen=True)
+class SwappedRates:
+    """``l̄'(g, ξ', η', dt', ds', ...) = l̄(g, η', ξ', ds', dt', ...)`` (with ``j, a`` exchanged
+    when explicit; trailing arguments such as ``params`` passed on). A value, so that the
+    transpositions of one function share compiled programs."""
+
+    density: Callable
+    explicit: bool
+
+    def __call__(self, g, xi, eta, dt, ds, *rest):
+        if self.explicit:
+            j, a, *extra = rest
+            return self.density(g, eta, xi, ds, dt, a, j, *extra)
+        return self.density(g, eta, xi, ds, dt, *rest)

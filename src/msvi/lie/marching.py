@@ -39,6 +39,7 @@ import numpy as np
 
 from ..errors import NewtonError, march_failure
 from ..grid import Grid
+from ..pytree import register
 from ..solvers.boundary import Natural, as_condition
 from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
@@ -56,6 +57,12 @@ class _Plan:
     rtol: float
     max_iter: int
     closed_form: bool = False
+
+
+# the density and the grid are data of the compiled steps (their params and steps are traced:
+# a new material or step size reuses the program); the rest is its key
+register(_Plan, data=("lagrangian", "grid"),
+         static=("left_natural", "right_natural", "rtol", "max_iter", "closed_form"))
 
 
 class _State(NamedTuple):
@@ -144,7 +151,7 @@ def _at_nodes(plan: _Plan, j):
     return jax.vmap(one)
 
 
-@functools.partial(jax.jit, static_argnums=0)
+@jax.jit
 def _initial_state(plan: _Plan, g0, g1) -> _State:
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
@@ -226,7 +233,7 @@ def _step(plan: _Plan, state: _State, j, left_vals, right_vals):
             xi)
 
 
-@functools.partial(jax.jit, static_argnums=0)
+@jax.jit
 def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
     def body(state, j):
         new, corrected, ok, rel, its, _, _, xi = _step(plan, state, j, left_vals, right_vals)
@@ -235,7 +242,7 @@ def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
     return jax.lax.scan(body, state, js)
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
+@functools.partial(jax.jit, static_argnums=1)
 def _run_chunk_saving(plan: _Plan, slots: int, state: _State, js, slot, left_vals,
                       right_vals):
     """The steps ``js`` of a chunk keeping only the levels of the steps with ``slot >= 0``:
@@ -351,14 +358,14 @@ def _kept_levels(levels) -> str:
     return f"{int(levels[0])}, {int(levels[1])}, ..., {int(levels[-1])}"
 
 
-@functools.partial(jax.jit, static_argnums=0)
+@jax.jit
 def _advance(plan: _Plan, state: _State, js, left_vals, right_vals) -> _State:
     """The state after the steps ``js`` (to rebuild the state of a failed step)."""
     return jax.lax.scan(lambda s, j: (_step(plan, s, j, left_vals, right_vals)[0], None),
                         state, js)[0]
 
 
-@functools.partial(jax.jit, static_argnums=0)
+@jax.jit
 def _failed_node(plan: _Plan, state: _State, j, left_vals, right_vals):
     *_, ok, rel, _ = _step(plan, state, j, left_vals, right_vals)
     return jnp.argmax(jnp.where(ok, -1.0, jnp.where(jnp.isfinite(rel), rel, jnp.inf)))

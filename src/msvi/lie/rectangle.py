@@ -75,7 +75,8 @@ import numpy as np
 
 from ..equations import assemble
 from ..grid import RECTANGLE, Cell, Grid
-from ..lagrangian import cached_transpose
+from ..lagrangian import cached_transpose, replaced, with_params
+from ..pytree import register
 from .equations import check_group_field
 from .lagrangian import OnGroup
 from .retractions import Retraction
@@ -98,6 +99,8 @@ class LieRectangleLagrangian(OnGroup):
         quadrature: ``"trapezoidal"`` or ``"midpoint"``.
         invariant: whether ``l`` does not depend on ``g`` (then ``d_pq = 0``).
         name: a label.
+        params: the model's parameters (any pytree of arrays) or ``None``; with parameters
+            ``l`` takes them last, ``lagrangian(g, xi, eta, params)``.
         closed_form_step: optionally, the time step of the trapezoidal rectangle march for
             this density with its local solve written out (e.g.
             :class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`): a callable
@@ -108,7 +111,8 @@ class LieRectangleLagrangian(OnGroup):
 
     ``split`` (detected): whether ``∂²l/∂ξ∂η = 0``.
 
-    Instances compare by identity (static ``jit`` arguments).
+    Instances compare by identity (static ``jit`` arguments). A density is also a pytree whose
+    leaves are ``params`` (:mod:`msvi.pytree`), taken as data by the marches.
     """
 
     lagrangian: Callable
@@ -117,6 +121,7 @@ class LieRectangleLagrangian(OnGroup):
     invariant: bool = False
     name: str = "lie rectangle density"
     closed_form_step: Callable | None = None
+    params: object = None
 
     cell = RECTANGLE
 
@@ -135,7 +140,7 @@ class LieRectangleLagrangian(OnGroup):
         args = (jax.ShapeDtypeStruct((n, n), jnp.float64), jax.ShapeDtypeStruct((d,), jnp.float64),
                 jax.ShapeDtypeStruct((d,), jnp.float64))
         try:
-            out = jax.eval_shape(self.lagrangian, *args)
+            out = jax.eval_shape(self.continuous, *args)
         except Exception as exc:
             raise ValueError(f"lagrangian {self.name!r} failed to evaluate on (g, xi, eta) of "
                              f"shapes ({n}, {n}), ({d},), ({d},): {type(exc).__name__}: "
@@ -151,7 +156,7 @@ class LieRectangleLagrangian(OnGroup):
         on ``ξ_q``, ``λ_0`` on the known level), and the march solves them node by node."""
         rng = np.random.default_rng(4)
         n, d = self.matrix_size, self.dim
-        mixed = jax.jacfwd(jax.grad(lambda x, e: self.lagrangian(jnp.eye(n), x, e), argnums=0),
+        mixed = jax.jacfwd(jax.grad(lambda x, e: self.continuous(jnp.eye(n), x, e), argnums=0),
                            argnums=1)
         for _ in range(2):
             block = np.asarray(mixed(jnp.asarray(0.1 * rng.standard_normal(d)),
@@ -162,10 +167,20 @@ class LieRectangleLagrangian(OnGroup):
 
     # -- the density --------------------------------------------------------------------------
 
+    def continuous(self, g, xi, eta):
+        """``l(g, ξ, η)`` with the density's ``params``."""
+        if self.params is None:
+            return self.lagrangian(g, xi, eta)
+        return self.lagrangian(g, xi, eta, self.params)
+
+    def with_params(self, params) -> LieRectangleLagrangian:
+        """The same density with other parameters (not checked again; may be traced)."""
+        return with_params(self, params)
+
     def density(self, gs, xis, etas, dt, ds):
         """``l̄_d`` at one cell: ``gs = (g00, g10, g01, g11)``, ``xis = (ξ_0, ξ_1)``,
         ``etas = (η_0, η_1)`` (sequences or leading axes)."""
-        l = self.lagrangian
+        l = self.continuous
         g00, g10, g01, g11 = gs[0], gs[1], gs[2], gs[3]
         if self.quadrature == "trapezoidal":
             total = (l(g00, xis[0], etas[0]) + l(g10, xis[0], etas[1])
@@ -248,14 +263,25 @@ class LieRectangleLagrangian(OnGroup):
         return cached_transpose(self)
 
     def _make_transposed(self) -> LieRectangleLagrangian:
-        l = self.lagrangian
+        return replaced(self, lagrangian=SwappedArguments(self.lagrangian),
+                        name=f"{self.name} (transposed)", closed_form_step=None)
 
-        def swapped(g, xi, eta):
-            return l(g, eta, xi)
 
-        return LieRectangleLagrangian(swapped, self.retraction, self.quadrature,
-                                      invariant=self.invariant,
-                                      name=f"{self.name} (transposed)")
+register(LieRectangleLagrangian, data=("params",),
+         static=("lagrangian", "retraction", "quadrature", "invariant", "closed_form_step",
+                 "split"),
+         labels=("name",))
+
+
+@dataclasses.dataclass(frozen=True)
+class SwappedArguments:
+    """``l'(g, ξ', η', ...) = l(g, η', ξ', ...)``: the continuous Lagrangian of the space
+    evolution (a value: transpositions of one function share compiled programs)."""
+
+    lagrangian: Callable
+
+    def __call__(self, g, xi, eta, *rest):
+        return self.lagrangian(g, eta, xi, *rest)
 
 
 # -- fields on a grid -------------------------------------------------------------------------

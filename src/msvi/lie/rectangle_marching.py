@@ -48,7 +48,6 @@ with the largest residual and keeping the levels (slices) computed before the fa
 from __future__ import annotations
 
 import dataclasses
-import functools
 from typing import NamedTuple
 
 import jax
@@ -57,6 +56,7 @@ import numpy as np
 
 from ..errors import NewtonError, march_failure
 from ..grid import Grid
+from ..pytree import register
 from ..solvers.banded import (
     _EPS,
     ChordJacobian,
@@ -95,6 +95,10 @@ class _Plan:
         """Trapezoidal cells of a split density: every row of a level involves its own node's
         velocity only, so the level is solved node by node (block-diagonal Newton)."""
         return self.lagrangian.quadrature == "trapezoidal" and self.lagrangian.split
+
+
+register(_Plan, data=("lagrangian", "grid"),
+         static=("left_natural", "right_natural", "rtol", "max_iter", "closed_form"))
 
 
 class _State(NamedTuple):
@@ -202,7 +206,7 @@ def _advance(lag, g, xi, dt):
     return _orthonormalize(lag.group.compose(g, lag.retraction.tau(dt * xi)))
 
 
-@functools.partial(jax.jit, static_argnums=0)
+@jax.jit
 def _initial_state(plan: _Plan, g0, g1) -> _State:
     lag, grid = plan.lagrangian, plan.grid
     group = lag.group
@@ -221,7 +225,7 @@ def _local_equation(plan: _Plan, g, eta_low, state: _State, fixed, target_xi):
     ``λ_0(c)``, of the known level, computed once: the same rows as the full cell assembly,
     without evaluating the new level's strains inside the Newton iteration."""
     lag, grid = plan.lagrangian, plan.grid
-    group, tau, l = lag.group, lag.retraction, lag.lagrangian
+    group, tau, l = lag.group, lag.retraction, lag.continuous
     dt, ds, A, d = grid.dt, grid.ds, grid.A, lag.dim
     w = 0.25 * dt * ds
     n = g.shape[-1]
@@ -496,7 +500,7 @@ def _step(plan: _Plan, state: _State, j, left_vals, right_vals,
     return _State(high, xi, up, up_scale), ok, rel, res.iterations, jacobian
 
 
-@functools.partial(jax.jit, static_argnums=0)
+@jax.jit
 def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
     """The steps ``js`` of a chunk. The banded solve factors its Jacobian at the chunk's first
     step and then only when the chord iteration slows (see

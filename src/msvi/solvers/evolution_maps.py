@@ -13,14 +13,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import jax
 import jax.numpy as jnp
 
 from ..grid import Grid
 from ..lagrangian import DiscreteLagrangian
 from ._validate import check_problem, check_tolerances
 from .boundary import as_condition
-from .marching import flow, plan_for
+from .marching import compiled, flow, plan_for
 
 __all__ = ["time_evolution", "space_evolution"]
 
@@ -33,15 +32,21 @@ def time_evolution(lagrangian: DiscreteLagrangian, grid: Grid, *, left="natural"
     check_tolerances(rtol, max_iter)
     plan, lv, rv = plan_for(lagrangian, grid, as_condition(left, "a=0"),
                             as_condition(right, "a=A"), rtol, max_iter)
-    F, m = lagrangian.fiber_shape, lagrangian.fiber_size
     lv, rv = jnp.asarray(lv), jnp.asarray(rv)
 
-    @jax.jit
     def evolve(phi0, phi1):
-        phi, ok, rel = flow(plan, jnp.reshape(phi0, (-1, m)), jnp.reshape(phi1, (-1, m)), lv, rv)
-        return phi.reshape(*grid.shape, *F), ok, rel
+        return _evolve(plan, phi0, phi1, lv, rv)
 
     return evolve
+
+
+@compiled
+def _evolve(plan, phi0, phi1, lv, rv):
+    """The flow of ``plan`` on slices of the fiber shape (one program for every plan of
+    the same static data, :func:`~msvi.solvers.marching.compiled`)."""
+    F, m = plan.lagrangian.fiber_shape, plan.lagrangian.fiber_size
+    phi, ok, rel = flow(plan, jnp.reshape(phi0, (-1, m)), jnp.reshape(phi1, (-1, m)), lv, rv)
+    return phi.reshape(*plan.grid.shape, *F), ok, rel
 
 
 def space_evolution(lagrangian: DiscreteLagrangian, grid: Grid, *, initial="natural",
@@ -52,7 +57,6 @@ def space_evolution(lagrangian: DiscreteLagrangian, grid: Grid, *, initial="natu
     inner = time_evolution(lagrangian.transposed(), grid.transposed(), left=initial,
                            right=final, rtol=rtol, max_iter=max_iter)
 
-    @jax.jit
     def evolve(phi0, phi1):
         phi, ok, rel = inner(phi0, phi1)
         return jnp.swapaxes(phi, 0, 1), ok, rel

@@ -44,6 +44,7 @@ import numpy as np
 from ..errors import march_failure
 from ..grid import TRIANGLE, Grid
 from ..lagrangian import DiscreteLagrangian
+from ..pytree import register
 from .boundary import Natural, prescribed_values
 from .level_step import (carries_known, covers_both_levels, known_part, level_step,
                          level_step_carried)
@@ -60,7 +61,13 @@ class MarchResult(NamedTuple):
 
 @dataclasses.dataclass(frozen=True)
 class _Plan:
-    """Static description of one march, the key of its compiled step."""
+    """One march: the density and the grid (data: their steps and ``params`` are traced
+    values of the compiled step) and the sides, tolerance and iteration limit (static).
+
+    A march of triangle cells is compiled once for all grids of the same shape and all
+    parameters of the same density function. The rectangle level step analyses its cell and
+    factors constant blocks at the plan (:func:`msvi.solvers.level_step._structure`), with
+    the concrete steps: it is compiled per plan."""
 
     lagrangian: DiscreteLagrangian
     grid: Grid
@@ -68,6 +75,27 @@ class _Plan:
     right_natural: bool
     rtol: float
     max_iter: int
+
+    @property
+    def traced(self) -> bool:
+        """Whether the compiled step takes the grid and the density as data."""
+        return self.lagrangian.cell is TRIANGLE
+
+
+register(_Plan, data=("lagrangian", "grid"),
+         static=("left_natural", "right_natural", "rtol", "max_iter"))
+
+
+def compiled(fun):
+    """``fun(plan, ...)`` compiled twice over: with the plan as data (triangle cells) or as
+    a static argument (rectangle cells, see :class:`_Plan`)."""
+    as_data, as_static = jax.jit(fun), jax.jit(fun, static_argnums=0)
+
+    @functools.wraps(fun)
+    def call(plan, *args):
+        return (as_data if plan.traced else as_static)(plan, *args)
+
+    return call
 
 
 def _node_partials(plan: _Plan):
@@ -177,7 +205,7 @@ def _triangle_step(plan: _Plan, prev, cur, j, left_vals, right_vals, details: bo
     return v, nxt, ok, rel, jnp.maximum(it_bulk, res.iterations)
 
 
-@functools.partial(jax.jit, static_argnums=0)
+@compiled
 def _failed_node(plan: _Plan, prev, cur, j, left_vals, right_vals):
     """The transverse index of the worst failed equation of step ``j`` (recomputed on failure
     only: a per-step argmax would cost as much as the step)."""
@@ -186,7 +214,7 @@ def _failed_node(plan: _Plan, prev, cur, j, left_vals, right_vals):
     return jnp.argmax(bad)
 
 
-@functools.partial(jax.jit, static_argnums=0)
+@compiled
 def _run_chunk(plan: _Plan, prev, cur, js, left_vals, right_vals):
     """The steps ``js`` of a chunk. Nonlinear rows of a rectangle cell carry the known part of
     each step's rows from the step before (:func:`~msvi.solvers.level_step.level_step_carried`);

@@ -28,6 +28,13 @@ __all__ = ["BlockResult", "LocalResult", "newton", "newton_blocks"]
 _EPS = float(jnp.finfo(jnp.float64).eps)
 
 
+def _relative(err, denom):
+    """``err / denom`` (``err`` where ``denom = 0``); ``inf`` where an iterate has overflowed
+    (a non-finite ``err`` or ``denom``), never NaN."""
+    rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
+    return jnp.where(jnp.isnan(rel), jnp.inf, rel)
+
+
 class LocalResult(NamedTuple):
     z: jax.Array           # (n,) the last iterate
     converged: jax.Array   # () bool
@@ -65,7 +72,7 @@ def newton(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax
         floor = 4.0 * _EPS * jnp.max(jnp.sum(jnp.abs(jac), axis=1)) * jnp.max(jnp.abs(z))
         done = err <= rtol * s + floor
         denom = s + floor / rtol
-        rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
+        rel = _relative(err, denom)
         step = solve_small(jac, e)
         z_next = jnp.where(done & ~jnp.all(jnp.isfinite(step)), z, z - step)
         return z_next, it + 1, done, rel
@@ -118,7 +125,7 @@ def newton_blocks(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], 
                  * jnp.max(jnp.abs(z), axis=1))
         done = err <= rtol * s + floor
         denom = s + floor / rtol
-        rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
+        rel = _relative(err, denom)
         step = solve_small(jac, e)
         keep = done & ~jnp.all(jnp.isfinite(step), axis=1)
         return jnp.where(keep[:, None], z, z - step), it + 1, done, rel

@@ -21,7 +21,6 @@ equation at ``c Δt = Δs`` with class A, the discrete problem has a kernel when
 
 from __future__ import annotations
 
-import functools
 import itertools
 
 import jax
@@ -81,7 +80,7 @@ def _flat_partials(lagrangian, grid, phi):
     return [d.reshape(grid.N, grid.A, -1) for d in partials(lagrangian, grid, shaped)]
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
+@jax.jit
 def _residual(lagrangian, grid, phi):
     ds = _flat_partials(lagrangian, grid, phi)
     r = assemble(ds, lagrangian.cell, grid)
@@ -89,7 +88,7 @@ def _residual(lagrangian, grid, phi):
     return r, s
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
+@jax.jit
 def _hvps(lagrangian, grid, phi, seeds):
     def r(p):
         return assemble(_flat_partials(lagrangian, grid, p), lagrangian.cell, grid)

@@ -65,7 +65,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["BeamConstants", "CayleyBeamStep", "stress_momenta"]
+__all__ = ["BeamStep", "CayleyBeamStep", "stress_momenta"]
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -380,33 +380,23 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_ste
     return w, u, muw, muv, ok, rel, its
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class BeamConstants:
-    """The constants of a closed-form beam step: ``inertia``, ``stiffness``: the diagonals of
-    ``J`` and ``C`` (the translational part of ``J`` must be ``ρA (1, 1, 1)``); ``gravity``:
-    the gravitational acceleration; ``line_density``: ``ρA``; ``newton_steps``: the
-    corrections always made before the convergence test."""
+@dataclasses.dataclass(frozen=True)
+class BeamStep:
+    """What a closed-form beam step keeps of its own: ``newton_steps``, the corrections always
+    made before the convergence test. The constants of the beam are the density's
+    ``params`` (:class:`~msvi.models.beam.params.BeamParams`, traced values of the compiled
+    march); a step is a value (equal steps share compiled marches), and whether gravity acts
+    is the density's static ``invariant`` flag."""
 
-    inertia: tuple[float, ...]
-    stiffness: tuple[float, ...]
-    gravity: tuple[float, float, float]
-    line_density: float
     newton_steps: int = 1
 
-    def __post_init__(self) -> None:
-        mass = self.inertia[3:]
-        if not (mass[0] == mass[1] == mass[2] == self.line_density):
-            raise ValueError(f"the closed-form beam step needs J = diag(J_w, rho A I); got the "
-                             f"translational inertia {mass} and rho A = {self.line_density}")
 
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class CayleyBeamStep(BeamConstants):
+@dataclasses.dataclass(frozen=True)
+class CayleyBeamStep(BeamStep):
     """The time step of the triangle march (4.7) for the beam density (5.1) with the Cayley
-    map, with the local solve in closed form (see the module docstring); the constants of
-    :class:`BeamConstants`. Called by :func:`msvi.lie.marching.lie_time_stepping` with
-    ``closed_form=True`` in place of its generic step (the beam's density carries it as
-    ``LieLagrangian.closed_form_step``).
+    map, with the local solve in closed form (see the module docstring). Called by
+    :func:`msvi.lie.marching.lie_time_stepping` with ``closed_form=True`` in place of its
+    generic step (the beam's density carries it as ``LieLagrangian.closed_form_step``).
     """
 
     def __call__(self, plan, state, j, left_vals, right_vals):
@@ -416,8 +406,9 @@ class CayleyBeamStep(BeamConstants):
         grid = plan.grid
         dt, ds, A = grid.dt, grid.ds, grid.A
         dts = dt * ds
-        m = self.line_density
-        Jw = jnp.asarray(self.inertia[:3])[:, None]
+        p = plan.lagrangian.params
+        m = p.line_density
+        Jw = p.inertia[:3, None]
 
         R, x = _split(state.g_cur)
         if plan.right_natural:
@@ -431,7 +422,7 @@ class CayleyBeamStep(BeamConstants):
         R0, x0 = R[..., :-1], x[:, :-1]
 
         # strains of the level and the stress momenta λ = (dcay^{-1}_{Δs η})^T D_η l̄
-        Rrel, prel, (lw, lv), (tw, tv) = stress_momenta(R, x, self.stiffness, dt, ds, 1.0)
+        Rrel, prel, (lw, lv), (tw, tv) = stress_momenta(R, x, p.stiffness, dt, ds, 1.0)
         tw_b, tv_b = _shift(tw), _shift(tv)                # the a-1 term
         m_prev = state.m_prev.T
         mw_prev, mv_prev = m_prev[:3], m_prev[3:]
@@ -444,8 +435,8 @@ class CayleyBeamStep(BeamConstants):
         # for a slender beam (|J_ω| << m Δs²): a relative residual of the whole equation
         # would let ω carry a relative error |E|/|E_w| times larger
         scale_kw = _vmax(mw_prev) / dt + (_vmax(lw) + _vmax(tw_b)) / ds
-        if any(self.gravity):
-            dgv = (dts * m) * _rtvec(R0, jnp.asarray(self.gravity))
+        if not plan.lagrangian.invariant:
+            dgv = (dts * m) * _rtvec(R0, p.gravity)
         else:
             dgv = jnp.zeros((3, A))
         # node 0 of a prescribed side is not solved for (its velocity comes from the given

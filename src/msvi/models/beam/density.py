@@ -30,14 +30,31 @@ from ...lie import Cayley, Retraction, se3
 from ...lie.lagrangian import LieLagrangian
 from ...lie.rectangle import LieRectangleLagrangian
 from .cayley_step import CayleyBeamStep
+from .params import BeamParams, beam_params
 from .section import CrossSection, Material
 from .trapezoidal_step import CayleyTrapezoidalBeamStep
 
-__all__ = ["Beam", "E6", "QUADRATURES"]
+__all__ = ["Beam", "E6", "QUADRATURES", "beam_density", "beam_lagrangian"]
 
 QUADRATURES = ("triangle", "trapezoidal", "midpoint")
 
 E6 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+
+
+def beam_lagrangian(g, xi, eta, params: BeamParams):
+    """``l(g, ξ, η) = ½ <J ξ, ξ> - ½ <C (η - E6), η - E6> + ρA <a_g, r>`` (5.1) per unit time
+    and length [J/m], with the constants ``params`` (one function for every beam: the marches
+    compiled for it take the constants as data)."""
+    e = eta - jnp.asarray(E6)
+    kinetic = 0.5 * jnp.sum(params.inertia * xi**2, axis=-1)
+    strain = 0.5 * jnp.sum(params.stiffness * e**2, axis=-1)
+    potential = -params.line_density * jnp.sum(params.gravity * g[..., :3, 3], axis=-1)
+    return kinetic - strain - potential
+
+
+def beam_density(g, xi, eta, dt, ds, params: BeamParams):
+    """The triangle density ``l_d = Δt Δs l(g, ξ, η)`` of (5.1) [J s]."""
+    return dt * ds * beam_lagrangian(g, xi, eta, params)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -109,25 +126,24 @@ class Beam:
     def lagrangian(self) -> LieLagrangian | LieRectangleLagrangian:
         """The trivialized density of (5.1) on the cells of :attr:`quadrature`: the triangle's
         ``Δt Δs l(ξ, η)`` (a :class:`~msvi.lie.LieLagrangian`) or a
-        :class:`~msvi.lie.rectangle.LieRectangleLagrangian` (built once, so that compiled
-        solvers are reused)."""
+        :class:`~msvi.lie.rectangle.LieRectangleLagrangian`, with the beam's constants as its
+        ``params``: every beam of the same cell, retraction and gravity (zero or not) shares
+        the compiled marches."""
         invariant = not any(self.gravity)
-        constants = (tuple(float(x) for x in self.inertia),
-                     tuple(float(x) for x in self.stiffness), self.gravity,
-                     float(self.material.rho * self.section.A))
         cayley = isinstance(self.retraction, Cayley)
         if self.quadrature != "triangle":
             trapezoidal = self.quadrature == "trapezoidal"
             return LieRectangleLagrangian(
-                self.continuous, self.retraction, self.quadrature, invariant=invariant,
+                beam_lagrangian, self.retraction, self.quadrature, invariant=invariant,
                 name=f"{self.name} {self.quadrature}",
-                closed_form_step=CayleyTrapezoidalBeamStep(*constants)
-                if cayley and trapezoidal else None)
+                closed_form_step=CayleyTrapezoidalBeamStep() if cayley and trapezoidal else None,
+                params=self.params)
+        return LieLagrangian(beam_density, self.retraction, invariant=invariant,
+                             name=self.name, closed_form_step=CayleyBeamStep() if cayley else None,
+                             params=self.params)
 
-        def density(g, xi, eta, dt, ds):
-            return dt * ds * (self.kinetic(xi) - self.strain_energy(eta) - self.potential(g))
-
-        step = CayleyBeamStep(*constants) if cayley else None
-        return LieLagrangian(density, self.retraction, invariant=invariant,
-                             name=f"beam({self.material.name}, {self.section.name})",
-                             closed_form_step=step)
+    @property
+    def params(self) -> BeamParams:
+        """The constants of (5.1) as the density's ``params`` (:class:`BeamParams`)."""
+        return beam_params(self.inertia, self.stiffness, self.gravity,
+                           self.material.rho * self.section.A)

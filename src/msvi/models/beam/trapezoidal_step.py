@@ -46,7 +46,7 @@ import dataclasses
 import jax.numpy as jnp
 
 from .cayley_step import (
-    BeamConstants,
+    BeamStep,
     _cay,
     _cay_inv,
     _coad,
@@ -77,11 +77,12 @@ def _after(v):
     return jnp.concatenate([v, jnp.zeros_like(v[..., :1])], axis=-1)
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class CayleyTrapezoidalBeamStep(BeamConstants):
+@dataclasses.dataclass(frozen=True)
+class CayleyTrapezoidalBeamStep(BeamStep):
     """The time step of the trapezoidal rectangle march for the beam density (5.1) with the
-    Cayley map, with the local solve in closed form (see the module docstring); the constants
-    of :class:`~msvi.models.beam.cayley_step.BeamConstants`. Called by
+    Cayley map, with the local solve in closed form (see the module docstring); the beam's
+    constants are the density's ``params`` (see
+    :class:`~msvi.models.beam.cayley_step.BeamStep`). Called by
     :func:`msvi.lie.rectangle_marching.rectangle_time_stepping` with ``closed_form=True`` in
     place of its generic step (the beam's trapezoidal density carries it as
     ``LieRectangleLagrangian.closed_form_step``).
@@ -89,11 +90,11 @@ class CayleyTrapezoidalBeamStep(BeamConstants):
 
     def _gravity(self, plan, R):
         """``(Δt Δs/2) g^{-1} D_g(-Π)``, translational part, at the nodes of ``R``."""
-        grid = plan.grid
-        if not any(self.gravity):
+        grid, p = plan.grid, plan.lagrangian.params
+        if plan.lagrangian.invariant:
             return jnp.zeros(R.shape[1:])
-        scale = 0.5 * grid.dt * grid.ds * self.line_density
-        return scale * _rtvec(R, jnp.asarray(self.gravity))
+        scale = 0.5 * grid.dt * grid.ds * p.line_density
+        return scale * _rtvec(R, p.gravity)
 
     def __call__(self, plan, state, j, left_vals, right_vals):
         """One step of the march: the same contract as ``msvi.lie.rectangle_marching._step``."""
@@ -102,8 +103,9 @@ class CayleyTrapezoidalBeamStep(BeamConstants):
 
         grid = plan.grid
         dt, ds, A = grid.dt, grid.ds, grid.A
-        m = self.line_density
-        Jw = jnp.asarray(self.inertia[:3])[:, None]
+        p = plan.lagrangian.params
+        m = p.line_density
+        Jw = p.inertia[:3, None]
 
         nodes = jnp.arange(A + 1)
         c = jnp.where((nodes == 0) | (nodes == A), 0.5, 1.0)     # c_a = n_a/2
@@ -111,7 +113,7 @@ class CayleyTrapezoidalBeamStep(BeamConstants):
         R, x = _split(state.g)
 
         # the rows' known part K_a + L_a, and the scales of its terms
-        _, _, (lw, lv), (tw, tv) = stress_momenta(R, x, self.stiffness, dt, ds, 0.5)
+        _, _, (lw, lv), (tw, tv) = stress_momenta(R, x, p.stiffness, dt, ds, 0.5)
         known = state.known.T
         known_scale = state.known_scale.T
         level_w = (_before(tw) - _after(lw)) / ds
@@ -153,7 +155,7 @@ class CayleyTrapezoidalBeamStep(BeamConstants):
         # the partials of the new strip's upper corners, carried to the next step
         amw, amv = _coad(Rc, pc, muw, muv)
         dup = self._gravity(plan, R_next)
-        _, _, (lw1, lv1), (tw1, tv1) = stress_momenta(R_next, x_next, self.stiffness, dt, ds,
+        _, _, (lw1, lv1), (tw1, tv1) = stress_momenta(R_next, x_next, p.stiffness, dt, ds,
                                                        0.5)
         up_w = c * (amw / dt) + (_before(tw1) - _after(lw1)) / ds
         up_v = c * (amv / dt + dup) + (_before(tv1) - _after(lv1)) / ds

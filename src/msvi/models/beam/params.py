@@ -1,0 +1,62 @@
+"""The data of the beam density (5.1): what a compiled beam march takes as traced values.
+
+``J = diag(inertia)``, ``C = diag(stiffness)``, the gravitational acceleration ``a_g`` and the
+line density ``ρA`` of ``l(g, ξ, η) = ½ <J ξ, ξ> - ½ <C (η - E6), η - E6> + ρA <a_g, r>``.
+A :class:`BeamParams` is a pytree (a named tuple of arrays): a march compiled for one beam runs
+every other material, section and gravity with the same static structure (the cell, the
+retraction, and whether gravity is zero), and derivatives with respect to the constants flow
+through the marches.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["BeamParams", "beam_params"]
+
+
+class BeamParams(NamedTuple):
+    """``inertia`` (6,) the diagonal of ``J`` [kg m, kg/m]; ``stiffness`` (6,) the diagonal of
+    ``C`` [N m², N]; ``gravity`` (3,) [m/s²]; ``line_density`` () ``ρA`` [kg/m]. The
+    translational inertia is ``ρA (1, 1, 1)``."""
+
+    inertia: jax.Array
+    stiffness: jax.Array
+    gravity: jax.Array
+    line_density: jax.Array
+
+
+def _is_concrete(x) -> bool:
+    return not isinstance(x, jax.core.Tracer)
+
+
+def beam_params(inertia, stiffness, gravity, line_density) -> BeamParams:
+    """The parameters as float64 arrays, checked where they are concrete: shapes, finite
+    values, positive inertia and stiffness, and ``inertia[3:] = ρA (1, 1, 1)`` (what the
+    closed-form steps and the kinetic energy (5.1) assume). Traced values (a parameter being
+    differentiated or identified) pass unchecked."""
+    values = {"inertia": inertia, "stiffness": stiffness, "gravity": gravity,
+              "line_density": line_density}
+    shapes = {"inertia": (6,), "stiffness": (6,), "gravity": (3,), "line_density": ()}
+    out = {}
+    for name, value in values.items():
+        if _is_concrete(value):
+            arr = np.asarray(value, dtype=np.float64)
+            if arr.shape != shapes[name]:
+                raise ValueError(f"{name} must have shape {shapes[name]}, got {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+            if name != "gravity" and not np.all(arr > 0):
+                raise ValueError(f"{name} must be positive, got {arr.tolist()}")
+            out[name] = arr
+        else:
+            out[name] = jnp.asarray(value, dtype=jnp.float64)
+    mass, rho_a = out["inertia"][3:], out["line_density"]
+    if all(isinstance(x, np.ndarray) for x in (mass, rho_a)) and not np.all(mass == rho_a):
+        raise ValueError(f"the beam needs J = diag(J_w, rho A I); got the translational inertia "
+                         f"{tuple(float(x) for x in mass)} and rho A = {float(rho_a)}")
+    return BeamParams(**out)
