@@ -90,7 +90,8 @@ class DiscreteLagrangian:
             raise TypeError(f"cell must be a msvi.grid.Cell, got {self.cell!r}")
         self._check_scalar()
         if self.split is None:
-            object.__setattr__(self, "split", self._detect_split())
+            with jax.ensure_compile_time_eval():   # concrete, even inside a jit trace
+                object.__setattr__(self, "split", self._detect_split())
 
     # -- evaluation -------------------------------------------------------------------------
 

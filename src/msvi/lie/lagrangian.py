@@ -94,7 +94,8 @@ class LieLagrangian(OnGroup):
             raise TypeError(f"density must be callable, got {self.density!r}")
         if not isinstance(self.retraction, Retraction):
             raise TypeError(f"retraction must be a msvi.lie.Retraction, got {self.retraction!r}")
-        self._check()
+        with jax.ensure_compile_time_eval():   # concrete checks, even inside a jit trace
+            self._check()
 
     def __call__(self, g, xi, eta, dt, ds, j=0, a=0):
         extra = () if self.params is None else (self.params,)

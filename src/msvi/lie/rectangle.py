@@ -148,7 +148,8 @@ class LieRectangleLagrangian(OnGroup):
         if getattr(out, "shape", None) != ():
             raise ValueError(f"lagrangian {self.name!r} must return a scalar, got shape "
                              f"{getattr(out, 'shape', type(out).__name__)}")
-        object.__setattr__(self, "split", self._detect_split())
+        with jax.ensure_compile_time_eval():   # concrete checks, even inside a jit trace
+            object.__setattr__(self, "split", self._detect_split())
 
     def _detect_split(self) -> bool:
         """Whether ``∂²l/∂ξ∂η = 0`` (exact autodiff zero at two random points). Then the

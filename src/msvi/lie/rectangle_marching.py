@@ -403,50 +403,48 @@ def _banded_functions(plan: _Plan, g, known, known_scale, target_xi):
     return equation, blocks, carry, noise
 
 
-def _banded_level(plan: _Plan):
-    """The banded level solve ``(g^j, known, |known|, ξ_target, guess, jacobian, refactor) ->
-    (ξ, T^{1q}, |T^{1q}|, converged, rel, iterations, jacobian)`` by
+@jax.custom_jvp
+def _banded_solve(plan, g, known, known_scale, target_xi, guess, jacobian, refactor):
+    """The banded level solve ``(plan, g^j, known, |known|, ξ_target, guess, jacobian,
+    refactor) -> (ξ, T^{1q}, |T^{1q}|, converged, rel, iterations, jacobian)`` by
     :func:`msvi.solvers.banded.chord_banded` (``jacobian``: the factored Jacobian of an
     earlier step, used unless ``refactor``; the result's is the last one factored), with the
     blocks ``∂R_a/∂ξ_{a'}`` from forward-mode derivatives of each cell (``2 dim`` products per cell,
-    ``T^{00}`` of cell ``a`` in row ``a``, ``T^{01}`` in row ``a + 1``). Forward-mode
-    derivatives are those of the implicit function (``δξ = -J^{-1} ∂R/∂p δp`` at the solution,
-    a ``custom_jvp``), as the iteration stops at the tested iterate."""
+    ``T^{00}`` of cell ``a`` in row ``a``, ``T^{01}`` in row ``a + 1``). Derivatives, forward
+    and reverse, are those of the implicit function (``δξ = -J^{-1} ∂R/∂p δp`` at the
+    solution, a ``custom_jvp`` whose tangent solve is linear in ``δp``), as the iteration stops
+    at the tested iterate. The plan is an argument, not a closure: its steps and ``params``
+    may be traced, and are differentiated."""
+    equation, blocks, carry, noise = _banded_functions(plan, g, known, known_scale, target_xi)
+    res = chord_banded(equation, blocks, guess, plan.rtol, plan.max_iter,
+                       noise=noise(guess), jacobian=jacobian, refactor=refactor)
+    up, up_scale = carry(res.z)
+    return (res.z, up, up_scale, res.converged.astype(jnp.float64), res.residual,
+            res.iterations.astype(jnp.float64), res.jacobian)
 
-    @jax.custom_jvp
-    def solve(g, known, known_scale, target_xi, guess, jacobian, refactor):
-        equation, blocks, carry, noise = _banded_functions(plan, g, known, known_scale,
-                                                           target_xi)
-        res = chord_banded(equation, blocks, guess, plan.rtol, plan.max_iter,
-                           noise=noise(guess), jacobian=jacobian, refactor=refactor)
-        up, up_scale = carry(res.z)
-        return (res.z, up, up_scale, res.converged.astype(jnp.float64), res.residual,
-                res.iterations.astype(jnp.float64), res.jacobian)
 
-    @solve.defjvp
-    def solve_jvp(primals, tangents):
-        g, known, known_scale, target_xi, *_ = primals
-        dg, dknown, dscale, dtarget, *_ = tangents
-        out = solve(*primals)
-        z = out[0]
+@_banded_solve.defjvp
+def _banded_solve_jvp(primals, tangents):
+    plan, g, known, known_scale, target_xi, *_ = primals
+    dplan, dg, dknown, dscale, dtarget, *_ = tangents
+    out = _banded_solve(*primals)
+    z = out[0]
 
-        def rows(g, known, target_xi):
-            return _banded_functions(plan, g, known, known_scale, target_xi)[0](z)[0]
+    def rows(plan, g, known, target_xi):
+        return _banded_functions(plan, g, known, known_scale, target_xi)[0](z)[0]
 
-        _, d_rows = jax.jvp(rows, (g, known, target_xi), (dg, dknown, dtarget))
-        blocks = _banded_functions(plan, g, known, known_scale, target_xi)[1]
-        dz = -block_tridiagonal_solve(*blocks(z), d_rows)
+    _, d_rows = jax.jvp(rows, (plan, g, known, target_xi), (dplan, dg, dknown, dtarget))
+    blocks = _banded_functions(plan, g, known, known_scale, target_xi)[1]
+    dz = -block_tridiagonal_solve(*blocks(z), d_rows)
 
-        def up(z, g, known_scale, target_xi):
-            return _banded_functions(plan, g, known, known_scale, target_xi)[2](z)
+    def up(plan, z, g, known_scale, target_xi):
+        return _banded_functions(plan, g, known, known_scale, target_xi)[2](z)
 
-        _, (d_up, d_up_scale) = jax.jvp(up, (z, g, known_scale, target_xi),
-                                        (dz, dg, dscale, dtarget))
-        # the solution does not depend on the Jacobian the iteration used
-        rest = jax.tree_util.tree_map(jnp.zeros_like, out[3:])
-        return out, (dz, d_up, d_up_scale, *rest)
-
-    return solve
+    _, (d_up, d_up_scale) = jax.jvp(up, (plan, z, g, known_scale, target_xi),
+                                    (dplan, dz, dg, dscale, dtarget))
+    # the solution does not depend on the Jacobian the iteration used
+    rest = jax.tree_util.tree_map(jnp.zeros_like, out[3:])
+    return out, (dz, d_up, d_up_scale, *rest)
 
 
 def _jacobian_placeholder(plan: _Plan, state: _State) -> ChordJacobian | None:
@@ -484,8 +482,8 @@ def _step(plan: _Plan, state: _State, j, left_vals, right_vals,
 
     guess = jnp.where(fixed_col, target_xi, state.xi_prev)
     if not plan.local:
-        z, up, up_scale, converged, residual, iterations, jacobian = _banded_level(plan)(
-            g, state.known, state.known_scale, target_xi, guess, jacobian, refactor)
+        z, up, up_scale, converged, residual, iterations, jacobian = _banded_solve(
+            plan, g, state.known, state.known_scale, target_xi, guess, jacobian, refactor)
         xi, high = level(z)
         ok = (converged > 0.5) | fixed
         rel = jnp.where(fixed, 0.0, residual)
@@ -654,3 +652,20 @@ def rectangle_time_evolution(lagrangian: LieRectangleLagrangian, grid: Grid, *, 
         return g, xi, jnp.all(ok)
 
     return evolve
+
+
+@jax.jit
+def flow(plan: _Plan, g0, g1, left_vals, right_vals):
+    """The whole time march as one JAX program: ``(g^0, g^1) -> (g, ξ, converged, residual)``
+    with ``g: (N+1, A+1, n, n)``, ``ξ: (N, A+1, dim)`` (every time edge); the steps of
+    :func:`_march` with the Jacobian factored at every step (no chord Jacobian carried),
+    differentiable in every input and in the plan's data (:mod:`msvi.flows`)."""
+    state = _initial_state(plan, g0, g1)
+
+    def body(state, j):
+        new, ok, rel, *_ = _step(plan, state, j, left_vals, right_vals)
+        return new, (new.g, new.xi_prev, jnp.all(ok), jnp.max(rel))
+
+    _, (gs, xis, ok, rel) = jax.lax.scan(body, state, jnp.arange(1, plan.grid.N))
+    g = jnp.concatenate([g0[None], g1[None], gs], axis=0)
+    return g, jnp.concatenate([state.xi_prev[None], xis], axis=0), jnp.all(ok), jnp.max(rel)

@@ -73,16 +73,22 @@ def block_tridiagonal_solve(lower: jax.Array, diag: jax.Array, upper: jax.Array,
     lower = lower.at[0].set(0.0)
     upper = upper.at[-1].set(0.0)
 
-    def forward(carry, blocks):
-        c_prev, y_prev = carry
-        low, dia, up, r = blocks
+    # the factors (C_a and the pivots) in a sweep of their own, so that the solution is a
+    # linear function of rhs alone (transposable: reverse mode through a tangent solve)
+    def factor(c_prev, blocks):
+        low, dia, up = blocks
         pivot = dia - low @ c_prev
-        sol = jnp.linalg.solve(pivot, jnp.concatenate([up, (r - low @ y_prev)[:, None]], axis=1))
-        c, y = sol[:, :d], sol[:, d]
-        return (c, y), (c, y)
+        c = jnp.linalg.solve(pivot, up)
+        return c, (c, pivot)
 
-    init = (jnp.zeros((d, d), rhs.dtype), jnp.zeros((d,), rhs.dtype))
-    _, (c, y) = jax.lax.scan(forward, init, (lower, diag, upper, rhs))
+    _, (c, pivots) = jax.lax.scan(factor, jnp.zeros((d, d), rhs.dtype), (lower, diag, upper))
+
+    def forward(y_prev, blocks):
+        low, pivot, r = blocks
+        y = jnp.linalg.solve(pivot, r - low @ y_prev)
+        return y, y
+
+    _, y = jax.lax.scan(forward, jnp.zeros((d,), rhs.dtype), (lower, pivots, rhs))
 
     def backward(x_next, blocks):
         c_a, y_a = blocks

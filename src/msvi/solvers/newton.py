@@ -11,6 +11,18 @@ converged iterate is still applied, so an equation linear in ``z`` is solved to 
 even when the first guess already passes the test. The reported *relative residual* is that
 of the last iterate tested, ``|E|_∞ / (S + 4 ε |∂E/∂z|_∞ |z|_∞ / rtol)``: at most ``rtol`` on
 convergence, and an upper bound for the residual of the returned value.
+
+**Derivatives.** The solution ``z(θ)`` of ``E(z, θ) = 0`` (``θ``: everything the equation
+reads besides ``z``: the known levels, the steps, the density's parameters) is differentiated
+by the implicit function theorem at the returned root,
+
+    ∂z/∂θ = -(∂E/∂z)^{-1} ∂E/∂θ,
+
+through :func:`jax.lax.custom_root`, never through the iterations: forward and reverse mode
+(``jax.jvp``, ``jax.grad``, ``jax.vjp``) and ``jax.vmap`` all work, and the derivative costs
+one linear solve with the Jacobian at the root (a LAPACK solve, whose transpose is taken in
+reverse mode). The values returned are those of the iteration, bit for bit. An unconverged
+solve's derivative is meaningless, as its value is: it is flagged by ``converged``.
 """
 
 from __future__ import annotations
@@ -33,6 +45,17 @@ def _relative(err, denom):
     (a non-finite ``err`` or ``denom``), never NaN."""
     rel = jnp.where(denom > 0, err / jnp.where(denom > 0, denom, 1.0), err)
     return jnp.where(jnp.isnan(rel), jnp.inf, rel)
+
+
+def _aux(converged, residual, iterations):
+    """The diagnostics of a solve as floats (``custom_root`` gives its auxiliary outputs
+    zero tangents of their own dtype, which booleans and integers cannot have)."""
+    return converged.astype(jnp.float64), residual, iterations.astype(jnp.float64)
+
+
+def _unaux(aux):
+    converged, residual, iterations = aux
+    return converged > 0.5, residual, iterations.astype(jnp.asarray(0).dtype)
 
 
 class LocalResult(NamedTuple):
@@ -77,10 +100,21 @@ def newton(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax
         z_next = jnp.where(done & ~jnp.all(jnp.isfinite(step)), z, z - step)
         return z_next, it + 1, done, rel
 
-    init = (z0, jnp.asarray(0), jnp.asarray(False), jnp.asarray(jnp.inf))
-    z, it, done, rel = jax.lax.while_loop(cond, body, init)
-    done = jnp.logical_and(done, jnp.isfinite(rel))
-    return LocalResult(z, done, rel, it)
+    def solve(_, z0):
+        init = (z0, jnp.asarray(0), jnp.asarray(False), jnp.asarray(jnp.inf))
+        z, it, done, rel = jax.lax.while_loop(cond, body, init)
+        return z, _aux(jnp.logical_and(done, jnp.isfinite(rel)), rel, it)
+
+    def tangent_solve(linear, y):
+        """``x`` with ``∂E/∂z · x = y``: the Jacobian from its columns (``linear`` applied to the
+        basis, so that ``y`` enters linearly only)."""
+        n = y.shape[0]
+        jac = jax.vmap(linear)(jnp.eye(n, dtype=y.dtype)).T
+        return jnp.linalg.solve(jac, y)
+
+    z, aux = jax.lax.custom_root(lambda z: equation(z)[0], z0, solve, tangent_solve,
+                                 has_aux=True)
+    return LocalResult(z, *_unaux(aux))
 
 
 class BlockResult(NamedTuple):
@@ -99,7 +133,8 @@ def newton_blocks(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], 
     forward-mode products with the basis vectors. The test and the reported residual are
     those of :func:`newton`, block by block; iteration stops when every block has converged.
     This is the vectorized form of ``vmap(newton)``: one array program per iteration instead
-    of a batched loop, which is what keeps a split density's march fast.
+    of a batched loop, which is what keeps a split density's march fast. Derivatives: the
+    implicit function theorem block by block (module docstring).
     """
     n, m = z0.shape
 
@@ -130,6 +165,20 @@ def newton_blocks(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], 
         keep = done & ~jnp.all(jnp.isfinite(step), axis=1)
         return jnp.where(keep[:, None], z, z - step), it + 1, done, rel
 
-    init = (z0, jnp.asarray(0), jnp.zeros(n, dtype=bool), jnp.full(n, jnp.inf))
-    z, it, done, rel = jax.lax.while_loop(cond, body, init)
-    return BlockResult(z, jnp.logical_and(done, jnp.isfinite(rel)), rel, it)
+    def solve(_, z0):
+        init = (z0, jnp.asarray(0), jnp.zeros(n, dtype=bool), jnp.full(n, jnp.inf))
+        z, it, done, rel = jax.lax.while_loop(cond, body, init)
+        return z, _aux(jnp.logical_and(done, jnp.isfinite(rel)), rel, it)
+
+    def tangent_solve(linear, y):
+        """``x`` with ``∂E/∂z · x = y``, block by block: the ``m x m`` blocks from ``linear``
+        applied to the ``m`` basis vectors of every block at once (``y`` enters linearly)."""
+        if m == 1:
+            return y / linear(jnp.ones_like(y))
+        basis = jnp.broadcast_to(jnp.eye(m, dtype=y.dtype)[:, None, :], (m, n, m))
+        jac = jnp.moveaxis(jax.vmap(linear)(basis), 0, -1)     # (n, m, m)
+        return jnp.linalg.solve(jac, y[..., None])[..., 0]
+
+    z, aux = jax.lax.custom_root(lambda z: equation(z)[0], z0, solve, tangent_solve,
+                                 has_aux=True)
+    return BlockResult(z, *_unaux(aux))

@@ -60,6 +60,7 @@ for (its velocity comes from the given ``g_0^{j+1}``) and is left out of the tes
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -249,6 +250,31 @@ def stress_momenta(R, x, stiffness, dt, ds, weight):
     return Rrel, prel, (lw, lv), _store(_coad(Rrel, prel, lw, lv))
 
 
+def _momentum(w, bv):
+    """``p(w)`` from the translational equation ``(I + W/2) p = b_v``."""
+    # b_v - q, q = (½ w × b_v - ¼ (w·b_v) w + ¼ |w|² b_v)/(1 + |w|²/4): the rounding
+    # of the denominator then touches only the small q (written as the quotient of the
+    # whole, it biases p by a relative ε that is nearly the same every step, and the
+    # momentum drifts linearly)
+    ww = 0.25 * _dot(w, w)
+    q = 0.5 * _cross(w, bv) + (-0.25 * _dot(w, bv)) * w + ww * bv
+    return _store(bv - (1.0 / (1.0 + ww)) * q)
+
+
+def _rows(dt, ds, Jw, m, kw, kv, dgv, bv, omega):
+    """``(w, u, p, μ, E_w, E_v)`` at ``ξ = (ω, p(Δt ω)/m)``: ``Δt ξ = (w, u)``, the momenta
+    ``μ(ξ) = (dcay^{-1}_{Δt ξ})^T Δt Δs J ξ`` and the rotational and translational rows of
+    ``E = μ(ξ)/Δt + k - d``, each ``(3, n)``."""
+    w = dt * omega
+    p = _momentum(w, bv)
+    u = (dt / m) * p
+    dts = dt * ds
+    mu = _store(_dcay_inv_t(w, u, dts * Jw * omega, dts * p))
+    ew = mu[0] / dt + kw
+    ev = mu[1] / dt + kv - dgv
+    return w, u, p, mu, ew, ev
+
+
 def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_steps):
     """Solve the local equations ``E = μ(ξ)/Δt + k - d = 0`` of the nodes at once (the module
     docstring): ``k = (kw, kv)``, the translational ``d = dgv`` (``g^{-1} D_g`` of the density,
@@ -258,7 +284,18 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_ste
     ``J = diag(Jw, m I)``, ``Jw: (3, 1)``, ``m`` a number.
 
     Returns ``(w, u, μ_w, μ_v, ok, rel, iterations)``: ``Δt ξ = (w, u)`` and ``μ(ξ)``, each
-    ``(3, n)``, the test passed and the relative residual per node, and the iterations."""
+    ``(3, n)``, the test passed and the relative residual per node, and the iterations.
+
+    Derivatives (forward and reverse mode) are those of the implicit function at the root,
+    ``δω = -(∂E_w/∂ω)^{-1} δE_w`` node by node (a ``custom_jvp``; the translational rows hold
+    by the construction of ``p``), not those of the iteration; the values are the
+    iteration's."""
+    return _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved)[1:]
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved):
+    """:func:`_local_solve` with the root ``ω`` first: ``(ω, w, u, μ_w, μ_v, ok, rel, its)``."""
     grid = plan.grid
     dt, ds = grid.dt, grid.ds
     dts = dt * ds
@@ -267,16 +304,6 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_ste
     kw, kv, dgv, scale_k, scale_kw, bw, bv = _store(
         (kw, kv, dgv, scale_k, scale_kw, bw, bv))
     scale_k = scale_k + _vmax(dgv)
-
-    def momentum(w):
-        """``p(w)`` from the translational equation."""
-        # b_v - q, q = (½ w × b_v - ¼ (w·b_v) w + ¼ |w|² b_v)/(1 + |w|²/4): the rounding
-        # of the denominator then touches only the small q (written as the quotient of the
-        # whole, it biases p by a relative ε that is nearly the same every step, and the
-        # momentum drifts linearly)
-        ww = 0.25 * _dot(w, w)
-        q = 0.5 * _cross(w, bv) + (-0.25 * _dot(w, bv)) * w + ww * bv
-        return _store(bv - (1.0 / (1.0 + ww)) * q)
 
     c = dt * dt / (4.0 * m)
 
@@ -288,12 +315,7 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_ste
         and ``max|E_w|``, with their scales; ``(w, u, μ)``; and ``p``. Newton's method drives
         this ``E`` itself to zero, so the momenta carried to the next step are those of the
         velocities returned and the momentum balance telescopes to rounding."""
-        w = dt * omega
-        p = momentum(w)
-        u = (dt / m) * p
-        mu = _store(_dcay_inv_t(w, u, dts * Jw * omega, dts * p))
-        ew = mu[0] / dt + kw
-        ev = mu[1] / dt + kv - dgv
+        w, u, p, mu, ew, ev = _rows(dt, ds, Jw, m, kw, kv, dgv, bv, omega)
         err_w = _vmax(ew)
         err = jnp.stack([jnp.maximum(err_w, _vmax(ev)), err_w])
         # (the rotational rows hold (dcay^{-1})^T's coupling ½ u × y_v + ¼ (...) of the
@@ -377,7 +399,34 @@ def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_ste
         cond, body, (omega, jnp.asarray(newton_steps + 1), state0))
     ok = converged(err, scale)
     rel = jnp.max(jnp.where(err > 0, plan.rtol * err / bound(scale), 0.0), axis=0)
-    return w, u, muw, muv, ok, rel, its
+    return omega, w, u, muw, muv, ok, rel, its
+
+
+@_solve_nodes.defjvp
+def _solve_nodes_jvp(newton_steps, primals, tangents):
+    """The implicit function at the root: ``∂E_w/∂ω δω = -δE_w`` at each node (``3 x 3``,
+    by the adjugate), then the outputs' tangents from ``(ω, data)``."""
+    out = _solve_nodes(newton_steps, *primals)
+    omega = out[0]
+    data, d_data = primals[:6], tangents[:6]     # plan, Jw, m, kw, kv, dgv
+
+    def outputs(omega, plan, Jw, m, kw, kv, dgv):
+        dt, ds = plan.grid.dt, plan.grid.ds
+        w, u, _, mu, ew, _ = _rows(dt, ds, Jw, m, kw, kv, dgv, (1.0 / ds) * (dgv - kv), omega)
+        return ew, (w, u, mu[0], mu[1])
+
+    def rows_at(omega):
+        return outputs(omega, *data)[0]
+
+    _, d_rows = jax.jvp(lambda *d: outputs(omega, *d)[0], data, d_data)
+    columns = [jax.jvp(rows_at, (omega,), (jnp.zeros_like(omega).at[k].set(1.0),))[1]
+               for k in range(3)]
+    d_omega = -_solve3(jnp.stack(columns, axis=1), d_rows)
+    _, (_, d_out) = jax.jvp(outputs, (omega, *data), (d_omega, *d_data))
+    ok, rel, its = out[5:]
+    flat = np.zeros(ok.shape, dtype=jax.dtypes.float0)
+    return out, (d_omega, *d_out, flat, jnp.zeros_like(rel),
+                 np.zeros(np.shape(its), dtype=jax.dtypes.float0))
 
 
 @dataclasses.dataclass(frozen=True)
