@@ -10,6 +10,7 @@ _jax.config.update("jax_enable_x64", True)
 
 from . import equations, models, quadrature  # noqa: E402
 from .errors import NewtonError, SingularJacobianError  # noqa: E402
+from .flows import Evolution, space_flow, time_flow  # noqa: E402
 from .grid import RECTANGLE, TRIANGLE, Cell, Grid  # noqa: E402
 from .lagrangian import DiscreteLagrangian  # noqa: E402
 from .quadrature import discretize  # noqa: E402
@@ -31,6 +32,7 @@ __all__ = [
     "TRIANGLE",
     "Cell",
     "DiscreteLagrangian",
+    "Evolution",
     "Grid",
     "Natural",
     "NewtonError",
@@ -42,6 +44,8 @@ __all__ = [
     "models",
     "quadrature",
     "solve_spacetime",
+    "space_flow",
     "space_stepping",
+    "time_flow",
     "time_stepping",
 ]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import jax
 import numpy as np
 
 from .pytree import register
@@ -50,7 +51,13 @@ RECTANGLE = Cell("rectangle", ((0, 0), (1, 0), (0, 1), (1, 1)))
 """The rectangle ``□_a^j = ((j,a), (j+1,a), (j,a+1), (j+1,a+1))``."""
 
 
+def _traced(value: object) -> bool:
+    return isinstance(value, jax.core.Tracer)
+
+
 def _positive_step(value: object, name: str) -> float:
+    if _traced(value):      # a step being differentiated: checked where it is concrete
+        return value  # type: ignore[return-value]
     try:
         step = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -82,7 +89,8 @@ class Grid:
     The grid is hashable, so it can be a static argument of ``jax.jit``. It is also a pytree
     whose leaves are ``dt, ds, t0, s0`` and whose static data are ``N, A``: a march compiled
     for one grid runs any other grid of the same ``N, A`` (the steps are traced values).
-    Only a grid of concrete numbers is validated.
+    Only concrete numbers are validated: a traced ``dt`` (a step being differentiated) is
+    taken as it is.
     """
 
     N: int
@@ -98,6 +106,8 @@ class Grid:
         object.__setattr__(self, "dt", _positive_step(self.dt, "dt"))
         object.__setattr__(self, "ds", _positive_step(self.ds, "ds"))
         for name in ("t0", "s0"):
+            if _traced(getattr(self, name)):
+                continue
             value = float(getattr(self, name))
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite, got {name}={value!r}")

@@ -586,3 +586,21 @@ def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial
                           iterations=err.iterations, phi=np.swapaxes(err.phi, 0, 1)) from None
     return Solution(np.swapaxes(g, 0, 1), grid, "lie space stepping", res, its,
                     info={"eta": np.swapaxes(eta, 0, 1)})
+
+
+@jax.jit
+def flow(plan: _Plan, g0, g1, left_vals, right_vals):
+    """The whole time march as one JAX program: ``(g^0, g^1) -> (g, ξ, converged, residual)``
+    with ``g: (N+1, A+1, n, n)``, ``ξ: (N, A, dim)``; the steps of :func:`_march` (the last
+    node of each level as its step corrects it), differentiable in every input and in the
+    plan's data (the density's ``params``, the grid's steps; see :mod:`msvi.flows`)."""
+    N = plan.grid.N
+    state, xi0 = _initial_state(plan, g0, g1)
+
+    def body(state, j):
+        new, corrected, ok, rel, _, _, _, xi = _step(plan, state, j, left_vals, right_vals)
+        return new, (corrected, new.g_cur, ok, rel, xi)
+
+    _, (corrected, nxt, ok, rel, xi) = jax.lax.scan(body, state, jnp.arange(1, N))
+    g = jnp.concatenate([g0[None], g1[None], nxt], axis=0).at[1:N, -1].set(corrected)
+    return g, jnp.concatenate([xi0[None], xi], axis=0), jnp.all(ok), jnp.max(rel)

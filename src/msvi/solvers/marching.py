@@ -323,6 +323,10 @@ def flow(plan: _Plan, phi0, phi1, left_vals, right_vals):
     return phi, jnp.all(ok), jnp.max(rel)
 
 
+compiled_flow = compiled(flow)
+""":func:`flow` compiled (once per static plan; the triangle's plans as data)."""
+
+
 def plan_for(lagrangian: DiscreteLagrangian, grid: Grid, left, right, rtol: float,
              max_iter: int):
     """The static plan of a march and its side values ``(n+1, m)`` (zeros on natural sides)."""

@@ -30,7 +30,7 @@ from ...lie import Cayley, Retraction, se3
 from ...lie.lagrangian import LieLagrangian
 from ...lie.rectangle import LieRectangleLagrangian
 from .cayley_step import CayleyBeamStep
-from .params import BeamParams, beam_params
+from .params import BeamParams, section_params
 from .section import CrossSection, Material
 from .trapezoidal_step import CayleyTrapezoidalBeamStep
 
@@ -82,15 +82,12 @@ class Beam:
     @property
     def inertia(self) -> np.ndarray:
         """The diagonal of ``J`` [kg m, kg/m]."""
-        m, s = self.material, self.section
-        return m.rho * np.array([s.I1, s.I2, s.I1 + s.I2, s.A, s.A, s.A])
+        return np.asarray(self.params.inertia)
 
     @property
     def stiffness(self) -> np.ndarray:
         """The diagonal of ``C`` [N m², N]."""
-        m, s = self.material, self.section
-        return np.array([m.E * s.I1, m.E * s.I2, m.G * s.It, s.k1 * m.G * s.A, s.k2 * m.G * s.A,
-                         m.E * s.A])
+        return np.asarray(self.params.stiffness)
 
     @property
     def wave_speeds(self) -> dict:
@@ -142,8 +139,9 @@ class Beam:
                              name=self.name, closed_form_step=CayleyBeamStep() if cayley else None,
                              params=self.params)
 
-    @property
+    @functools.cached_property
     def params(self) -> BeamParams:
-        """The constants of (5.1) as the density's ``params`` (:class:`BeamParams`)."""
-        return beam_params(self.inertia, self.stiffness, self.gravity,
-                           self.material.rho * self.section.A)
+        """The constants of (5.1) as the density's ``params``
+        (:func:`~msvi.models.beam.params.section_params`)."""
+        m = self.material
+        return section_params(self.section, E=m.E, G=m.G, rho=m.rho, gravity=self.gravity)

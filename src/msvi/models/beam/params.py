@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["BeamParams", "beam_params"]
+__all__ = ["BeamParams", "beam_params", "section_params"]
 
 
 class BeamParams(NamedTuple):
@@ -45,7 +45,7 @@ def beam_params(inertia, stiffness, gravity, line_density) -> BeamParams:
     out = {}
     for name, value in values.items():
         if _is_concrete(value):
-            arr = np.asarray(value, dtype=np.float64)
+            arr = np.asarray(value, dtype=np.float64).copy()
             if arr.shape != shapes[name]:
                 raise ValueError(f"{name} must have shape {shapes[name]}, got {arr.shape}")
             if not np.all(np.isfinite(arr)):
@@ -60,3 +60,17 @@ def beam_params(inertia, stiffness, gravity, line_density) -> BeamParams:
         raise ValueError(f"the beam needs J = diag(J_w, rho A I); got the translational inertia "
                          f"{tuple(float(x) for x in mass)} and rho A = {float(rho_a)}")
     return BeamParams(**out)
+
+
+def section_params(section, *, E, G, rho, gravity=(0.0, 0.0, 0.0)) -> BeamParams:
+    """The constants of (5.1) for a cross-section and the material constants ``E``, ``G``
+    [Pa], ``ρ`` [kg/m³] (numbers, or traced values to differentiate or identify them):
+    ``J = ρ diag(I1, I2, I1 + I2, A, A, A)``, ``C = diag(E I1, E I2, G It, k1 G A, k2 G A,
+    E A)`` (docs/beam.md)."""
+    s = section
+    concrete = all(_is_concrete(x) for x in (E, G, rho, gravity))
+    xp = np if concrete else jnp     # numbers stay numbers, even inside a jit trace
+    inertia = rho * xp.array([s.I1, s.I2, s.I1 + s.I2, s.A, s.A, s.A])
+    stiffness = xp.stack([E * s.I1, E * s.I2, G * s.It, s.k1 * G * s.A, s.k2 * G * s.A,
+                          E * s.A]).astype(xp.float64)
+    return beam_params(inertia, stiffness, xp.asarray(gravity, dtype=xp.float64), rho * s.A)
