@@ -92,10 +92,11 @@ def _vector_flow(lag: DiscreteLagrangian, grid: Grid, first, second, low, high, 
     zeros = jnp.zeros((n, m))
     lv = _side(low, n, F, grid, zeros, "a=0").reshape(n, m)
     rv = _side(high, n, F, grid, zeros, "a=A").reshape(n, m)
-    plan = marching._Plan(lag, grid, isinstance(low, Natural), isinstance(high, Natural),
-                          float(rtol), int(max_iter))
-    phi, ok, rel = marching.compiled_flow(plan, jnp.reshape(jnp.asarray(first, jnp.float64), (-1, m)),
-                                 jnp.reshape(jnp.asarray(second, jnp.float64), (-1, m)), lv, rv)
+    phi, ok, rel = marching.evolve(
+        lag, grid, jnp.reshape(jnp.asarray(first, jnp.float64), (-1, m)),
+        jnp.reshape(jnp.asarray(second, jnp.float64), (-1, m)), lv, rv,
+        left_natural=isinstance(low, Natural), right_natural=isinstance(high, Natural),
+        rtol=rtol, max_iter=max_iter)
     return Evolution(phi.reshape(*grid.shape, *F), None, ok, rel)
 
 
@@ -108,10 +109,10 @@ def _lie_flow(lag, grid: Grid, first, second, low, high, rtol, max_iter, closed_
     module = rectangle_marching if rectangle else lie_marching
     if closed_form and getattr(lag, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lag.name!r} has no closed_form_step")
-    plan = module._Plan(lag, grid, isinstance(low, Natural), isinstance(high, Natural),
-                        float(rtol), int(max_iter), bool(closed_form))
-    g, rates, ok, rel = module.flow(plan, jnp.asarray(first, jnp.float64),
-                                    jnp.asarray(second, jnp.float64), lv, rv)
+    g, rates, ok, rel = module.evolve(
+        lag, grid, jnp.asarray(first, jnp.float64), jnp.asarray(second, jnp.float64), lv, rv,
+        left_natural=isinstance(low, Natural), right_natural=isinstance(high, Natural),
+        rtol=rtol, max_iter=max_iter, closed_form=closed_form)
     return Evolution(g, rates, ok, rel)
 
 

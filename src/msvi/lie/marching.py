@@ -45,7 +45,7 @@ from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
 from .lagrangian import LieLagrangian
 
-__all__ = ["lie_time_stepping", "lie_space_stepping", "MarchState"]
+__all__ = ["MarchState", "evolve", "flow", "lie_space_stepping", "lie_time_stepping"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -604,3 +604,12 @@ def flow(plan: _Plan, g0, g1, left_vals, right_vals):
     _, (corrected, nxt, ok, rel, xi) = jax.lax.scan(body, state, jnp.arange(1, N))
     g = jnp.concatenate([g0[None], g1[None], nxt], axis=0).at[1:N, -1].set(corrected)
     return g, jnp.concatenate([xi0[None], xi], axis=0), jnp.all(ok), jnp.max(rel)
+
+
+def evolve(lagrangian, grid: Grid, g0, g1, left_vals, right_vals, *, left_natural: bool,
+           right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False):
+    """:func:`flow` of the plan of these data (compiled once per static plan): the entry point
+    of :func:`msvi.flows.time_flow`. Levels ``(A+1, n, n)``, side values ``(N+1, n, n)``."""
+    plan = _Plan(lagrangian, grid, bool(left_natural), bool(right_natural), float(rtol),
+                 int(max_iter), bool(closed_form))
+    return flow(plan, g0, g1, left_vals, right_vals)

@@ -76,8 +76,8 @@ from .marching import (
 )
 from .rectangle import LieRectangleLagrangian
 
-__all__ = ["rectangle_time_stepping", "rectangle_space_stepping", "rectangle_time_evolution",
-           "RectangleMarchState"]
+__all__ = ["RectangleMarchState", "evolve", "flow", "rectangle_space_stepping",
+           "rectangle_time_evolution", "rectangle_time_stepping"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -669,3 +669,12 @@ def flow(plan: _Plan, g0, g1, left_vals, right_vals):
     _, (gs, xis, ok, rel) = jax.lax.scan(body, state, jnp.arange(1, plan.grid.N))
     g = jnp.concatenate([g0[None], g1[None], gs], axis=0)
     return g, jnp.concatenate([state.xi_prev[None], xis], axis=0), jnp.all(ok), jnp.max(rel)
+
+
+def evolve(lagrangian, grid: Grid, g0, g1, left_vals, right_vals, *, left_natural: bool,
+           right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False):
+    """:func:`flow` of the plan of these data (compiled once per static plan): the entry point
+    of :func:`msvi.flows.time_flow`. Levels ``(A+1, n, n)``, side values ``(N+1, n, n)``."""
+    plan = _Plan(lagrangian, grid, bool(left_natural), bool(right_natural), float(rtol),
+                 int(max_iter), bool(closed_form))
+    return flow(plan, g0, g1, left_vals, right_vals)

@@ -50,7 +50,7 @@ from .level_step import (carries_known, covers_both_levels, known_part, level_st
                          level_step_carried)
 from .newton import newton, newton_blocks
 
-__all__ = ["MarchResult", "flow", "march", "plan_for"]
+__all__ = ["MarchResult", "evolve", "flow", "march", "plan_for"]
 
 
 class MarchResult(NamedTuple):
@@ -323,8 +323,17 @@ def flow(plan: _Plan, phi0, phi1, left_vals, right_vals):
     return phi, jnp.all(ok), jnp.max(rel)
 
 
-compiled_flow = compiled(flow)
-""":func:`flow` compiled (once per static plan; the triangle's plans as data)."""
+_compiled_flow = compiled(flow)
+
+
+def evolve(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, left_vals, right_vals, *,
+           left_natural: bool, right_natural: bool, rtol: float, max_iter: int):
+    """:func:`flow` of the plan of these data, compiled once per static plan (the triangle's
+    plans as data): the entry point of :func:`msvi.flows.time_flow`. Slices ``(A+1, m)``,
+    side values ``(N+1, m)``."""
+    plan = _Plan(lagrangian, grid, bool(left_natural), bool(right_natural), float(rtol),
+                 int(max_iter))
+    return _compiled_flow(plan, phi0, phi1, left_vals, right_vals)
 
 
 def plan_for(lagrangian: DiscreteLagrangian, grid: Grid, left, right, rtol: float,

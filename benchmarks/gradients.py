@@ -1,0 +1,140 @@
+"""Derivatives, ensembles and identification: their cost beside the forward march.
+
+    python benchmarks/gradients.py [--repeat 3] [--batch 64]
+
+On the shipped rubber cantilever (40 triangle elements, closed-form step, dt = 1e-4, 2 s:
+20 000 steps) and its 20-element version, measured in one process after compilation (best of
+``--repeat``), each figure printed beside the one it is compared with:
+
+1. the forward flow (``msvi.time_flow``) against ``jax.grad`` of the tip's final height with
+   respect to ``(E, G, dt)`` and the initial velocities (reverse mode through every step);
+2. ``jax.vmap`` over ``--batch`` cantilevers released from different curvatures against the
+   same number of separate flows, at 0.2 s;
+3. the identification of ``E`` and ``G`` of the 20-element cantilever from a noiseless tip
+   trajectory (``tests/test_inverse.py``'s experiment), wall time including compilation, in a
+   fresh process (run ``python benchmarks/gradients.py --fit-only``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import msvi
+from msvi import Grid
+from msvi.lie import Cayley, se3
+from msvi.models.beam import Beam, CrossSection, Material, from_strain
+from msvi.models.beam.params import section_params
+from msvi.models.beam.scenarios import HORIZONTAL
+
+RUBBER = {"E": 1e6, "G": 1e6 / 2.9, "rho": 1100.0}
+
+
+def best(fn, repeat):
+    jax.block_until_ready(fn())                       # compile
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        jax.block_until_ready(fn())
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def cantilever(A, N, dt=1e-4, L=0.8):
+    beam = Beam(Material(**RUBBER), CrossSection.square(0.01), gravity=(0.0, 0.0, -9.81))
+    grid = Grid(N=N, A=A, dt=dt, ds=L / A)
+    g0 = np.einsum("ij,ajk->aik", HORIZONTAL, from_strain(grid, [0, 0, 0, 0, 0, 1.0]))
+    return beam, grid, jnp.asarray(g0)
+
+
+def gradient_cost(repeat):
+    beam, grid, g0 = cantilever(40, 20000)
+    density, section = beam.lagrangian, beam.section
+    tau = Cayley(se3)
+
+    def height(E, G, dt, xi):
+        params = section_params(section, E=E, G=G, rho=RUBBER["rho"], gravity=beam.gravity)
+        g = Grid(N=grid.N, A=grid.A, dt=dt, ds=grid.ds)
+        g1 = se3.compose(g0, tau.tau(dt * xi))
+        out = msvi.time_flow(density.with_params(params), g, g0, g1, left=g0[0],
+                             closed_form=True)
+        return out.field[-1, -1, 2, 3]
+
+    args = (RUBBER["E"], RUBBER["G"], grid.dt, jnp.zeros((grid.A + 1, 6)))
+    forward = jax.jit(height)
+    grad = jax.jit(jax.grad(height, argnums=(0, 1, 2, 3)))
+    t_f = best(lambda: forward(*args), repeat)
+    t_g = best(lambda: grad(*args), repeat)
+    print(f"2 s cantilever, 40 elements, 20000 steps: forward {t_f:.3f} s, gradient "
+          f"(E, G, dt, initial velocities) {t_g:.3f} s, ratio {t_g / t_f:.2f}")
+
+
+def batch_cost(repeat, size):
+    beam, grid, _ = cantilever(40, 2000)
+    rng = np.random.default_rng(1)
+    curvatures = 0.5 * rng.random(size)
+
+    def start(kappa):
+        eta = np.zeros((grid.A, 6))
+        eta[:, 0], eta[:, 5] = kappa, 1.0
+        return np.einsum("ij,ajk->aik", HORIZONTAL, from_strain(grid, eta))
+
+    starts = jnp.asarray(np.stack([start(k) for k in curvatures]))
+
+    def run(g0):
+        return msvi.time_flow(beam.lagrangian, grid, g0, g0, left=g0[0],
+                              closed_form=True).field[-1, -1]
+
+    one = jax.jit(run)
+    many = jax.jit(jax.vmap(run))
+    t_seq = best(lambda: [one(g) for g in starts], repeat)
+    t_vec = best(lambda: many(starts), repeat)
+    print(f"{size} cantilevers, 40 elements, 2000 steps: {size} separate flows {t_seq:.3f} s, "
+          f"one vmapped flow {t_vec:.3f} s, ratio {t_seq / t_vec:.2f}")
+
+
+def fit_time():
+    start = time.perf_counter()
+    from msvi.inverse import beam_parameters, least_squares
+
+    beam, grid, g0 = cantilever(20, 1000)
+    xi = np.zeros((grid.A + 1, 6))
+    xi[:, 2] = 20.0 * grid.positions / grid.L
+    g1 = se3.compose(g0, Cayley(se3).tau(grid.dt * xi))
+
+    def observe(g):
+        tip = g[::10, -1]
+        return jnp.stack([tip[:, :3, 3], tip[:, :3, 3] + 0.05 * tip[:, :3, 0]], axis=1)
+
+    model = beam_parameters(beam, grid, g0, g1, left=g0[0], names=("E", "G"),
+                            observe=observe, closed_form=True)
+    data = np.asarray(jax.jit(model)(jnp.array([RUBBER["E"], RUBBER["G"]])))
+    fit = least_squares(model, data, {"E": 1.3 * RUBBER["E"], "G": 0.7 * RUBBER["G"]})
+    wall = time.perf_counter() - start
+    errors = {n: float(e / RUBBER[n] - 1) for n, e in zip(fit.names, fit.estimate, strict=True)}
+    print(f"identification of E, G (20 elements, 1000 steps, start 30% off): {wall:.1f} s wall "
+          f"including compilation, {fit.evaluations} evaluations, relative errors {errors}")
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--batch", type=int, default=64)
+    parser.add_argument("--fit-only", action="store_true")
+    args = parser.parse_args()
+    if args.fit_only:
+        fit_time()
+        return
+    gradient_cost(args.repeat)
+    batch_cost(args.repeat, args.batch)
+    subprocess.run([sys.executable, __file__, "--fit-only"], check=True)
+
+
+if __name__ == "__main__":
+    main()
