@@ -97,22 +97,28 @@ def beam_density(section):
     return Beam(Material(E=1e6, nu=0.45, rho=1100.0), section, gravity=GRAVITY).lagrangian
 
 
+def clamped_objective(lag, grid, g0, t, closed_form):
+    """The time flow from ``g0`` with the velocities ``t["initial"]``, the end ``a = 0`` moved
+    sideways at the speed ``t["side"]``: the final positions of the tip and of node 1."""
+    tau = Cayley(se3)
+    g1 = se3.compose(g0, tau.tau(t["step"] * t["initial"]))
+    twist = jnp.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+    times = jnp.arange(grid.N + 1) * t["step"]
+    clamp = se3.compose(g0[0], tau.tau(t["side"] * times[:, None] * twist))
+    out = msvi.time_flow(lag, grid, g0, g1, left=clamp, closed_form=closed_form)
+    return out.field[-1, -1, 0, 3] + out.field[-1, -1, 1, 3] + out.field[-1, 1, 1, 3]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("closed_form", [False, True])
 def test_gradient_of_a_beam_time_march(closed_form):
     section, grid0, g0 = beam_setup()
-    tau = Cayley(se3)
     density = beam_density(section)
 
     def f(t):
         grid = Grid(N=grid0.N, A=grid0.A, dt=t["step"], ds=grid0.ds)
-        lag = beam_lagrangian(density, section, t)
-        g1 = se3.compose(g0, tau.tau(t["step"] * t["initial"]))
-        twist = jnp.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0])
-        times = jnp.arange(grid.N + 1) * t["step"]
-        clamp = se3.compose(g0[0], tau.tau(t["side"] * times[:, None] * twist))
-        out = msvi.time_flow(lag, grid, g0, g1, left=clamp, closed_form=closed_form)
-        return out.field[-1, -1, 0, 3] + out.field[-1, -1, 1, 3] + out.field[-1, 1, 1, 3]
+        return clamped_objective(beam_lagrangian(density, section, t), grid, g0, t,
+                                 closed_form)
 
     rng = np.random.default_rng(3)
     theta = {"initial": jnp.asarray(0.1 * rng.standard_normal((grid0.A + 1, 6))),
@@ -148,25 +154,14 @@ def test_gradient_of_a_beam_space_march():
 @pytest.mark.slow
 @pytest.mark.parametrize("quadrature", ["trapezoidal", "midpoint"])
 def test_gradient_of_a_beam_rectangle_time_march(quadrature):
-    section = CrossSection.square(0.01)
-    grid0 = Grid(N=10, A=6, dt=1e-4, ds=0.05)
-    eta = np.zeros((grid0.A, 6))
-    eta[:, 0], eta[:, 5] = 0.3, 1.0
-    g0 = from_strain(grid0, eta)
-    tau = Cayley(se3)
+    section, grid0, g0 = beam_setup()
     density = Beam(Material(E=1e6, nu=0.45, rho=1100.0), section, gravity=GRAVITY,
                    quadrature=quadrature).lagrangian
 
     def f(t):
         grid = Grid(N=grid0.N, A=grid0.A, dt=t["step"], ds=grid0.ds)
-        lag = beam_lagrangian(density, section, t)
-        g1 = se3.compose(g0, tau.tau(t["step"] * t["initial"]))
-        twist = jnp.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0])
-        times = jnp.arange(grid.N + 1) * t["step"]
-        clamp = se3.compose(g0[0], tau.tau(t["side"] * times[:, None] * twist))
-        out = msvi.time_flow(lag, grid, g0, g1, left=clamp,
-                             closed_form=quadrature == "trapezoidal")
-        return out.field[-1, -1, 0, 3] + out.field[-1, -1, 1, 3] + out.field[-1, 1, 1, 3]
+        return clamped_objective(beam_lagrangian(density, section, t), grid, g0, t,
+                                 quadrature == "trapezoidal")
 
     rng = np.random.default_rng(5)
     theta = {"initial": jnp.asarray(0.1 * rng.standard_normal((grid0.A + 1, 6))),

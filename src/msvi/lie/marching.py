@@ -606,10 +606,18 @@ def flow(plan: _Plan, g0, g1, left_vals, right_vals):
     return g, jnp.concatenate([xi0[None], xi], axis=0), jnp.all(ok), jnp.max(rel)
 
 
-def evolve(lagrangian, grid: Grid, g0, g1, left_vals, right_vals, *, left_natural: bool,
-           right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False):
-    """:func:`flow` of the plan of these data (compiled once per static plan): the entry point
-    of :func:`msvi.flows.time_flow`. Levels ``(A+1, n, n)``, side values ``(N+1, n, n)``."""
-    plan = _Plan(lagrangian, grid, bool(left_natural), bool(right_natural), float(rtol),
-                 int(max_iter), bool(closed_form))
-    return flow(plan, g0, g1, left_vals, right_vals)
+def evolution(plan_type, flow):
+    """``evolve(lagrangian, grid, g0, g1, left_vals, right_vals, *, left_natural,
+    right_natural, rtol, max_iter, closed_form=False)``: ``flow`` of the plan of these data, of
+    a march module's ``plan_type`` (compiled once per static plan), the entry point of
+    :func:`msvi.flows.time_flow`. Levels ``(A+1, n, n)``, side values ``(N+1, n, n)``."""
+    def evolve(lagrangian, grid: Grid, g0, g1, left_vals, right_vals, *, left_natural: bool,
+               right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False):
+        plan = plan_type(lagrangian, grid, bool(left_natural), bool(right_natural),
+                         float(rtol), int(max_iter), bool(closed_form))
+        return flow(plan, g0, g1, left_vals, right_vals)
+
+    return evolve
+
+
+evolve = evolution(_Plan, flow)

@@ -73,6 +73,7 @@ from .marching import (
     _side_values,
     check_march_data,
     check_resume_arrays,
+    evolution,
 )
 from .rectangle import LieRectangleLagrangian
 
@@ -671,10 +672,4 @@ def flow(plan: _Plan, g0, g1, left_vals, right_vals):
     return g, jnp.concatenate([state.xi_prev[None], xis], axis=0), jnp.all(ok), jnp.max(rel)
 
 
-def evolve(lagrangian, grid: Grid, g0, g1, left_vals, right_vals, *, left_natural: bool,
-           right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False):
-    """:func:`flow` of the plan of these data (compiled once per static plan): the entry point
-    of :func:`msvi.flows.time_flow`. Levels ``(A+1, n, n)``, side values ``(N+1, n, n)``."""
-    plan = _Plan(lagrangian, grid, bool(left_natural), bool(right_natural), float(rtol),
-                 int(max_iter), bool(closed_form))
-    return flow(plan, g0, g1, left_vals, right_vals)
+evolve = evolution(_Plan, flow)
