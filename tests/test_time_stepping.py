@@ -99,7 +99,7 @@ def test_natural_sides_satisfy_zero_traction_and_the_dcel(left, right):
 def test_split_and_swept_marches_agree_on_a_split_density():
     g = Grid(N=30, A=20, dt=0.05, ds=0.1)
     lag = sine_gordon()
-    swept = DiscreteLagrangian(lag.density, split=False)
+    swept = DiscreteLagrangian(lag.density, split=False, params=lag.params)
     phi0 = np.sin(g.positions)
     phi1 = phi0 + 0.02
     a = time_stepping(lag, g, phi0, phi1).phi

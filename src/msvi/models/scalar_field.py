@@ -26,6 +26,7 @@ unconditionally stable for ``V = 0`` (its time step has the symbol
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import jax
@@ -36,7 +37,8 @@ from ..grid import Grid
 from ..lagrangian import DiscreteLagrangian
 from ..quadrature import discretize, strip_energy
 
-__all__ = ["scalar_field_density", "scalar_field_energy", "scalar_field_lagrangian"]
+__all__ = ["TriangleDensity", "scalar_field_density", "scalar_field_energy",
+           "scalar_field_lagrangian"]
 
 
 def _check_speed(c: float) -> float:
@@ -65,12 +67,22 @@ def scalar_field_density(c: float, potential: Callable, name: str,
         return discretize(scalar_field_lagrangian(c, potential), (), quadrature,
                           name=f"{name} [{quadrature}]")
 
-    def density(y0, y1, y2, dt, ds):
+    return DiscreteLagrangian(TriangleDensity(potential), (), split=True, name=name,
+                              params={"c": c})
+
+
+@dataclasses.dataclass(frozen=True)
+class TriangleDensity:
+    """``L_d(y0, y1, y2) = Δt Δs [½ ((y1 - y0)/Δt)² - ½ c² ((y2 - y0)/Δs)² - V(y0)]`` with
+    ``params = {"c": c}``: a value (equal for the same potential), so that every density of
+    the same ``V`` shares the compiled marches, whatever ``c``."""
+
+    potential: Callable
+
+    def __call__(self, y0, y1, y2, dt, ds, params):
         vt = (y1 - y0) / dt
         vs = (y2 - y0) / ds
-        return dt * ds * (0.5 * vt**2 - 0.5 * c**2 * vs**2 - potential(y0))
-
-    return DiscreteLagrangian(density, (), split=True, name=name)
+        return dt * ds * (0.5 * vt**2 - 0.5 * params["c"] ** 2 * vs**2 - self.potential(y0))
 
 
 def scalar_field_energy(phi, grid: Grid, c: float, potential: Callable,

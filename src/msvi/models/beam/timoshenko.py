@@ -156,10 +156,34 @@ def timoshenko_determinant(omega, L, E, G, rho, A, I, k) -> float:
                   [0.0, -kGA / EI, (kGA - rho * I * omega**2) / EI, 0.0]])
     # scale w by L so that all four state entries are dimensionless slopes/angles
     S = np.diag([1.0 / L, 1.0, 1.0, L])
-    Phi = S @ scipy.linalg.expm(L * M) @ np.linalg.inv(S)
-    cols = Phi[:, [1, 3]]
-    rows = np.array([cols[3], cols[1] - cols[2]])
-    return float(np.linalg.det(rows) / np.max(np.abs(Phi)) ** 2)
+    Ms = S @ M @ np.linalg.inv(S)
+    # multiple shooting. Over the whole length the 2 x 2 determinant of two columns of
+    # exp(L M) loses digits: the shear coupling k G A L²/(E I) (2.5e4 for a 1 cm steel beam of
+    # 0.8 m) makes the transfer matrix ill-conditioned, and its first root moved by 1.4e-7
+    # with the version of scipy's expm. Over n short segments the unknowns (c_1, c_4, y_1,
+    # ..., y_n) solve the block bidiagonal system y_1 = T y(0), y_{k+1} = T y_k, F y_n = 0
+    # (T = exp(h M), F the free-end rows), whose determinant is the same function of ω,
+    # computed by a stable LU factorization of well-conditioned blocks; it is divided by
+    # exp(L Σ max(Re λ, 0)) over the eigenvalues λ of M (its growth) to stay representable and
+    # smooth in ω. 64 segments per unit of growth: the first roots of a steel beam at 0.3 and
+    # 0.8 m then agree with (T) to 5e-13 and 2.5e-12 (1e-9 and 1e-7 with one segment per
+    # unit).
+    growth = float(np.sum(np.maximum(np.linalg.eigvals(Ms).real, 0.0))) * L
+    n = max(1, int(np.ceil(64.0 * growth)))
+    T = scipy.linalg.expm((L / n) * Ms)
+    size = 4 * n + 2
+    K = np.zeros((size, size))
+    K[0:4, 0:2] = -T[:, [1, 3]]                 # y_1 - T (c_1 e_2 + c_4 e_4)
+    for k in range(n):
+        row, col = 4 * k, 2 + 4 * k
+        K[row:row + 4, col:col + 4] = np.eye(4)
+        if k > 0:
+            K[row:row + 4, col - 4:col] = -T
+    last = 2 + 4 * (n - 1)
+    K[4 * n, last + 3] = 1.0                     # ψ'(L) = 0
+    K[4 * n + 1, last + 1], K[4 * n + 1, last + 2] = 1.0, -1.0   # w'(L) - ψ(L) = 0
+    sign, logdet = np.linalg.slogdet(K)
+    return float(sign * np.exp(logdet - growth))
 
 
 def cantilever_frequencies(beam: Beam, L: float, n_modes: int = 3,
