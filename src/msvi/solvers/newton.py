@@ -106,11 +106,14 @@ def newton(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]], z0: jax
         return z, _aux(jnp.logical_and(done, jnp.isfinite(rel)), rel, it)
 
     def tangent_solve(linear, y):
-        """``x`` with ``∂E/∂z · x = y``: the Jacobian from its columns (``linear`` applied to the
-        basis, so that ``y`` enters linearly only)."""
+        """``x`` with ``∂E/∂z · x = y`` of least norm: the Jacobian from its columns (``linear``
+        applied to the basis, so that ``y`` enters linearly only) and its pseudo-inverse. A
+        node's system can be singular at its root (the free end of the elastic string:
+        ``D_3 L = 0`` leaves the direction of the last segment to the other row), where the
+        solution is a family and the least-norm tangent is that of one member."""
         n = y.shape[0]
         jac = jax.vmap(linear)(jnp.eye(n, dtype=y.dtype)).T
-        return jnp.linalg.solve(jac, y)
+        return jnp.linalg.pinv(jac) @ y
 
     z, aux = jax.lax.custom_root(lambda z: equation(z)[0], z0, solve, tangent_solve,
                                  has_aux=True)
