@@ -43,7 +43,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("docs/figures/reconstruction.png"))
     parser.add_argument("--dts", type=float, nargs="+", default=[5e-5, 1e-4, 2e-4, 3e-4])
     args = parser.parse_args()
-    beam = Beam(Material.rubber(), CrossSection.square(0.01))
+    beam = Beam(Material.rubber(), CrossSection.square(0.01, Material.rubber()))
     c = beam.wave_speeds
     results = []
     for dt in args.dts:

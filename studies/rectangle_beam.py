@@ -83,7 +83,7 @@ def seed(out: Path, deviations=(0.0, 0.01, 0.1, 0.3, 0.5, 1.0)) -> None:
     reached = {}
     print(f"seed grid N = {grid.N}, A = {grid.A}, dt = {grid.dt}, ds = {grid.ds}, steel")
     for cell in CELLS:
-        beam = Beam(steel, CrossSection.square(0.01), quadrature=cell)
+        beam = Beam(steel, CrossSection.square(0.01, steel), quadrature=cell)
         for dev in deviations:
             g0, g1 = seed_end_motion(grid, dev)
             start = time.perf_counter()
@@ -129,7 +129,7 @@ def reconstruction(out: Path, dts=(1e-4, 3e-4)) -> None:
     rubber = Material.rubber()
     results = []
     for cell in CELLS:
-        beam = Beam(rubber, CrossSection.square(0.01), quadrature=cell)
+        beam = Beam(rubber, CrossSection.square(0.01, rubber), quadrature=cell)
         for dt in dts:
             start = time.perf_counter()
             try:

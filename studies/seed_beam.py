@@ -53,7 +53,7 @@ def main() -> None:
     for name in args.scenarios:
         grid = SCENARIOS[name].grid
         for material in MATERIALS:
-            beam = Beam(material, CrossSection.square(0.01))
+            beam = Beam(material, CrossSection.square(0.01, material))
             for dev in args.deviations:
                 g0, g1 = seed_end_motion(grid, dev)
                 start = time.perf_counter()

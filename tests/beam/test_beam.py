@@ -1,6 +1,8 @@
 """The geometrically exact beam (Sec. 5): sections, the density, space stepping of the seed's
 end motion, and time stepping of a free beam."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -14,10 +16,10 @@ from msvi.structure.momentum import rectangle_sum
 
 
 def test_section_constants_and_validation():
-    sq = CrossSection.square(0.01)
+    sq = CrossSection.square(0.01, 0.3)
     assert sq.A == pytest.approx(1e-4) and sq.I1 == pytest.approx(1e-8 / 12)
     assert sq.It == pytest.approx(0.1406 * 1e-8, rel=2e-3)      # Saint-Venant, square
-    circle = CrossSection.circle(0.01)
+    circle = CrossSection.circle(0.01, 0.3)
     assert circle.It == pytest.approx(circle.I1 + circle.I2)      # polar moment
     steel = Material.steel()
     assert steel.G == pytest.approx(210e9 / 2.6)
@@ -34,7 +36,23 @@ def test_section_constants_and_validation():
     with pytest.raises(ValueError, match="exactly one of nu"):
         Material(E=1.0, rho=1.0)
     with pytest.raises(ValueError, match="side must be positive|b must be positive"):
-        CrossSection.square(0.0)
+        CrossSection.square(0.0, 0.3)
+
+
+def test_named_sections_take_the_materials_poisson_ratio():
+    """The Cowper shear factor 10(1+nu)/(12+11nu) is the material's, not steel's: no default."""
+    rubber, steel = Material.rubber(), Material.steel()
+    assert CrossSection.square(0.01, rubber).k1 == pytest.approx(10 * 1.45 / (12 + 11 * 0.45))
+    assert CrossSection.square(0.01, steel).k1 == pytest.approx(10 * 1.3 / (12 + 11 * 0.3))
+    assert CrossSection.circle(0.01, rubber).k2 == pytest.approx(6 * 1.45 / (7 + 6 * 0.45))
+    assert CrossSection.rectangle(0.02, 0.01, 0.45) == CrossSection.rectangle(0.02, 0.01, rubber)
+    with pytest.raises(TypeError, match="needs the material's Poisson's ratio"):
+        CrossSection.square(0.01)
+    with pytest.raises(ValueError, match="got nu=0.7"):
+        CrossSection.circle(0.01, 0.7)
+    for side in (1e-300, 1e308):    # area and second moments would underflow or overflow
+        with pytest.raises(ValueError, match=rf"side must lie in .*got side={re.escape(repr(side))}"):
+            CrossSection.square(side, steel)
 
 
 def rel(x, scale):
@@ -53,7 +71,7 @@ def test_space_stepping_gentle_seed_motion_conserves_J_N_and_covariant_noether()
     """Steel, the seed's grid, the seed's end motion with 1% of its non-rigid part: the run
     completes; J_N is constant along a and the covariant Noether quantity vanishes."""
     grid = Grid(N=50, A=40, dt=0.04, ds=0.02)
-    beam = Beam(Material.steel(), CrossSection.square(0.01))
+    beam = Beam(Material.steel(), CrossSection.square(0.01, Material.steel()))
     g0, g1 = seed_end_motion(grid, deviation=0.01)
     sol = lie_space_stepping(beam.lagrangian, grid, g0, g1)
     drift, noether = space_structure(beam, grid, sol.phi, sol.info["eta"])
@@ -69,7 +87,7 @@ def test_space_stepping_of_the_seed_data_fails_at_the_second_slices_with_structu
     fails there. What was computed before is kept, and on it J_N and the covariant Noether
     quantity hold."""
     grid = Grid(N=50, A=40, dt=0.04, ds=0.02)
-    beam = Beam(material, CrossSection.square(0.01))
+    beam = Beam(material, CrossSection.square(0.01, material))
     g0, g1 = seed_end_motion(grid)
     with pytest.raises(NewtonError) as info:
         lie_space_stepping(beam.lagrangian, grid, g0, g1)
@@ -88,7 +106,7 @@ def test_space_stepping_of_the_seed_data_fails_at_the_second_slices_with_structu
 def free_beam(N, A=20):
     """A rubber beam, free at both ends, no gravity, released bent and twisted with a spin."""
     grid = Grid(N=N, A=A, dt=1e-4, ds=0.8 / A)
-    beam = Beam(Material.rubber(), CrossSection.square(0.01))
+    beam = Beam(Material.rubber(), CrossSection.square(0.01, Material.rubber()))
     g0 = from_strain(grid, [2.0, 0.0, 1.0, 0.0, 0.0, 1.0])
     g1 = advance(g0, [0.0, 0.0, 3.0, 0.1, 0.0, 0.0], grid.dt)
     return beam, grid, g0, g1
@@ -157,7 +175,7 @@ def test_cantilever_under_gravity_keeps_its_clamp_and_energy():
 
 
 def test_bad_beam_input():
-    beam = Beam(Material.rubber(), CrossSection.square(0.01))
+    beam = Beam(Material.rubber(), CrossSection.square(0.01, Material.rubber()))
     grid = Grid(N=10, A=5, dt=1e-4, ds=0.1)
     g0 = from_strain(grid, [0, 0, 0, 0, 0, 1.0])
     bad = g0.copy()

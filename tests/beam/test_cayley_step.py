@@ -52,7 +52,7 @@ def test_closed_form_step_needs_the_translational_inertia_rho_A():
                                     {"retraction": Exponential(se3), "quadrature": "trapezoidal"},
                                     {"quadrature": "midpoint"}])
 def test_closed_form_is_refused_for_a_density_without_one(kwargs):
-    beam = Beam(Material.rubber(), CrossSection.square(0.01), **kwargs)
+    beam = Beam(Material.rubber(), CrossSection.square(0.01, Material.rubber()), **kwargs)
     grid = Grid(N=4, A=4, dt=1e-4, ds=0.2)
     g0 = straight(grid)
     with pytest.raises(ValueError, match="has no closed_form_step"):

@@ -70,7 +70,7 @@ def test_cantilever_under_gravity():
 
 def test_both_ends_prescribed():
     """A beam clamped at s = 0 and held at s = L, released with a bending velocity."""
-    beam = Beam(Material.rubber(), CrossSection.square(0.01), quadrature="trapezoidal",
+    beam = Beam(Material.rubber(), CrossSection.square(0.01, Material.rubber()), quadrature="trapezoidal",
                 gravity=(0.0, -9.81, 0.0))
     grid = Grid(N=60, A=16, dt=1e-4, ds=0.05)
     g0 = straight(grid)
@@ -89,7 +89,7 @@ def test_both_ends_prescribed():
 def test_only_the_trapezoidal_rule_takes_a_closed_form_step():
     step = CayleyTrapezoidalBeamStep((1.0, 1.0, 2.0, 3.0, 3.0, 3.0), (1.0,) * 6,
                                      (0.0, 0.0, 0.0), 3.0)
-    midpoint = Beam(Material.rubber(), CrossSection.square(0.01), quadrature="midpoint")
+    midpoint = Beam(Material.rubber(), CrossSection.square(0.01, Material.rubber()), quadrature="midpoint")
     lag = midpoint.lagrangian
     with pytest.raises(ValueError, match="quadrature 'midpoint'"):
         LieRectangleLagrangian(lag.lagrangian, lag.retraction, "midpoint",

@@ -41,7 +41,7 @@ def test_scenario_quadrature_key():
                                          "midpoint, got 'simpson'"):
         build(spec)
     with pytest.raises(ValueError, match="quadrature must be one of"):
-        Beam(STEEL, CrossSection.square(0.01), quadrature="box")
+        Beam(STEEL, CrossSection.square(0.01, STEEL), quadrature="box")
 
 
 @pytest.mark.parametrize("quadrature", QUADRATURES)
@@ -132,7 +132,7 @@ def test_diagnostics_of_a_rectangle_beam(quadrature):
         time_energy,
     )
 
-    beam = Beam(Material.rubber(), CrossSection.square(0.01), quadrature=quadrature)
+    beam = Beam(Material.rubber(), CrossSection.square(0.01, Material.rubber()), quadrature=quadrature)
     grid = Grid(N=3, A=4, dt=1e-3, ds=0.05)
     v = np.array([0.0, 0.0, 0.0, 0.2, -0.1, 0.0])
     levels = [straight(grid)]

@@ -164,7 +164,8 @@ class Problem:
 def _beam(material: str, side: float):
     from ..models.beam import Beam, CrossSection, Material
 
-    return Beam(getattr(Material, material)(), CrossSection.square(side))
+    mat = getattr(Material, material)()
+    return Beam(mat, CrossSection.square(side, mat.nu))
 
 
 @functools.lru_cache(maxsize=None)

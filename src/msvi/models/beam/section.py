@@ -8,6 +8,10 @@ Section constants:
   ``b >= h`` (``b`` along ``d_1``): ``It = b h³ [1/3 - 0.21 (h/b)(1 - h⁴/(12 b⁴))]`` (Roark),
   which for a square of side ``a`` gives ``0.1406 a⁴``;
 * shear factor ``k`` (Cowper): rectangle ``10(1+ν)/(12+11ν)``, circle ``6(1+ν)/(7+6ν)``.
+
+The named shapes take the material's Poisson's ratio ``nu`` (a number, or the
+:class:`Material` itself): ``CrossSection.square(0.01, Material.rubber())``. There is no
+default, so that a rubber section cannot silently get the shear factor of steel.
 """
 
 from __future__ import annotations
@@ -16,6 +20,10 @@ import dataclasses
 import math
 
 __all__ = ["Material", "CrossSection"]
+
+#: the smallest and largest section dimension [m] accepted by the named shapes: their fourth
+#: powers (the second moments) stay normal float64 numbers
+SIZE_RANGE = (1e-70, 1e70)
 
 
 def _positive(value, name: str) -> float:
@@ -94,9 +102,11 @@ class CrossSection:
             object.__setattr__(self, key, _positive(getattr(self, key), key))
 
     @classmethod
-    def rectangle(cls, b: float, h: float, nu: float = 0.3) -> CrossSection:
-        """``b`` along ``d_1``, ``h`` along ``d_2``."""
-        b, h = _positive(b, "b"), _positive(h, "h")
+    def rectangle(cls, b: float, h: float, nu: float | Material | None = None) -> CrossSection:
+        """``b`` along ``d_1``, ``h`` along ``d_2``; ``nu``: the material's Poisson's ratio
+        (or the material) for the Cowper shear factor."""
+        b, h = _size(b, "b"), _size(h, "h")
+        nu = _poisson(nu, "rectangle")
         long, short = max(b, h), min(b, h)
         It = long * short**3 * (1.0 / 3.0 - 0.21 * (short / long) * (1.0 - short**4 / (12 * long**4)))
         k = 10.0 * (1.0 + nu) / (12.0 + 11.0 * nu)
@@ -104,13 +114,44 @@ class CrossSection:
                    name=f"rectangle {b:g} x {h:g} m")
 
     @classmethod
-    def square(cls, side: float, nu: float = 0.3) -> CrossSection:
-        section = cls.rectangle(side, side, nu)
+    def square(cls, side: float, nu: float | Material | None = None) -> CrossSection:
+        """A square of ``side``; ``nu``: the material's Poisson's ratio (or the material)."""
+        side = _size(side, "side")
+        section = cls.rectangle(side, side, _poisson(nu, "square"))
         return dataclasses.replace(section, name=f"square {side:g} m")
 
     @classmethod
-    def circle(cls, radius: float, nu: float = 0.3) -> CrossSection:
-        r = _positive(radius, "radius")
+    def circle(cls, radius: float, nu: float | Material | None = None) -> CrossSection:
+        """A solid circle of ``radius``; ``nu``: the material's Poisson's ratio (or the
+        material)."""
+        r = _size(radius, "radius")
+        nu = _poisson(nu, "circle")
         k = 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)
         return cls(A=math.pi * r**2, I1=math.pi * r**4 / 4, I2=math.pi * r**4 / 4,
                    It=math.pi * r**4 / 2, k1=k, k2=k, name=f"circle r={r:g} m")
+
+
+def _size(value, name: str) -> float:
+    """A section dimension whose powers up to the fourth stay normal numbers."""
+    x = _positive(value, name)
+    lo, hi = SIZE_RANGE
+    if not lo <= x <= hi:
+        raise ValueError(f"{name} must lie in [{lo:g}, {hi:g}] m (its area and second moments "
+                         f"would underflow or overflow), got {name}={value!r}")
+    return x
+
+
+def _poisson(nu, shape: str) -> float:
+    """Poisson's ratio for the shear factor: a number in (-1, 0.5] or a :class:`Material`."""
+    if isinstance(nu, Material):
+        return nu.nu
+    if nu is None:
+        raise TypeError(f"CrossSection.{shape} needs the material's Poisson's ratio for the "
+                        f"Cowper shear factor: pass nu=material.nu (or the material)")
+    try:
+        x = float(nu)
+    except (TypeError, ValueError):
+        raise TypeError(f"nu must be a number or a Material, got nu={nu!r}") from None
+    if not -1.0 < x <= 0.5:
+        raise ValueError(f"Poisson's ratio must satisfy -1 < nu <= 0.5, got nu={nu!r}")
+    return x
