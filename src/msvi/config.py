@@ -15,14 +15,15 @@ Numbers are SI: metres, seconds, kilograms, pascals.
 
 from __future__ import annotations
 
+import math
 import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import tomli_w
-from pydantic import (BaseModel, ConfigDict, Field, TypeAdapter, ValidationError,
-                      model_validator)
+from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, TypeAdapter,
+                      ValidationError, model_validator)
 
 __all__ = ["ConfigError", "Config", "BeamConfig", "ScalarConfig", "builtin_configs",
            "builtin_config", "load_config", "parse_config", "resolve", "as_dict", "to_toml", "build"]
@@ -48,6 +49,27 @@ class _Table(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
 
 
+#: the largest configuration file read [bytes], and the deepest nesting of its tables/arrays
+MAX_CONFIG_BYTES = 1 << 20
+MAX_CONFIG_DEPTH = 32
+#: the largest magnitude of a grid coordinate (``t0 + N dt``, ``s0 + A ds``): products and
+#: squares of the coordinates in the outputs stay finite
+MAX_COORDINATE = 1e150
+
+
+def _check_name(name: str) -> str:
+    """A run's name is one folder name inside the output root: no separators, no ``..``."""
+    if not 1 <= len(name) <= 200:
+        raise ValueError(f"must have 1 to 200 characters (got {len(name)})")
+    bad = [c for c in ("/", "\\", "\0") if c in name]
+    if bad or name in (".", "..") or name.startswith(".") or name != name.strip():
+        raise ValueError(f"must be a plain folder name (no '/', no leading '.', no '..', no "
+                         f"surrounding spaces), got {name!r}")
+    if any(ord(c) < 32 for c in name):
+        raise ValueError(f"must not hold control characters, got {name!r}")
+    return name
+
+
 class GridTable(_Table):
     """The spacetime grid (Sec. 3.1.1): ``N`` time steps of ``dt`` [s], ``A`` space steps of
     ``ds`` [m], origin ``(t0, s0)``."""
@@ -58,6 +80,21 @@ class GridTable(_Table):
     ds: Positive
     t0: Finite = 0.0
     s0: Finite = 0.0
+
+    @model_validator(mode="after")
+    def _representable(self):
+        """The coordinates of every node are finite and distinct: ``t0 + N dt`` and
+        ``s0 + A ds`` within ``±MAX_COORDINATE``, and one step moves the coordinate."""
+        for origin, step, count, o, d, n in ((self.t0, self.dt, self.N, "t0", "dt", "N"),
+                                             (self.s0, self.ds, self.A, "s0", "ds", "A")):
+            end = abs(origin) + count * step
+            if not end <= MAX_COORDINATE:
+                raise ValueError(f"{o} + {n} {d} = {origin!r} + {count} x {step!r} is beyond "
+                                 f"{MAX_COORDINATE:g}: the coordinates would overflow")
+            if origin + step == origin or (origin + count * step) - step == origin + count * step:
+                raise ValueError(f"{d} = {step!r} is below the resolution of the coordinates "
+                                 f"near {o} = {origin!r}: the nodes would coincide")
+        return self
 
 
 class MarchTable(_Table):
@@ -181,7 +218,7 @@ class BeamConfig(_Table):
     midpoint rule (:mod:`msvi.lie.rectangle`)."""
 
     model: Literal["beam"]
-    name: str = "beam"
+    name: Annotated[str, AfterValidator(_check_name)] = "beam"
     description: str = ""
     material: MaterialTable
     section: Section
@@ -206,7 +243,30 @@ class BeamConfig(_Table):
             raise ValueError("space stepping has sides initial/final, not left/right")
         if not space and (self.sides.initial or self.sides.final):
             raise ValueError("time stepping has sides left/right, not initial/final")
+        if self.initial.kind == "shape":
+            _admissible_shape(self.initial, self.grid)
         return self
+
+
+def _admissible_shape(initial: ShapeInitial, grid: GridTable) -> None:
+    """The admissible initial data of time stepping (docs/safety.md): a positive stretch
+    ``Γ3 > 0`` (``Γ3 <= 0`` turns the section inside out), and less than a half turn of the
+    section per element (``Δs |Ω| < π``) and per step (``Δt |ω| < π``), inside the domain of
+    the retraction's inverse on SO(3)."""
+    gamma3 = initial.strain[5]
+    if not gamma3 > 0:
+        raise ValueError(f"initial.strain: the stretch Gamma3 = strain[5] must be > 0 (a "
+                         f"section turned inside out otherwise), got {gamma3!r}")
+    turn = grid.ds * math.sqrt(sum(x * x for x in initial.strain[:3]))
+    if not turn < math.pi:
+        raise ValueError(f"initial.strain: the section turns by ds |Omega| = {turn:.4g} rad "
+                         f"per element, not below pi: outside the domain of the rotation's "
+                         f"retraction (refine grid.ds or reduce the curvature)")
+    spin = grid.dt * math.sqrt(sum(x * x for x in initial.velocity[:3]))
+    if not spin < math.pi:
+        raise ValueError(f"initial.velocity: the section turns by dt |omega| = {spin:.4g} rad "
+                         f"per step, not below pi: outside the domain of the rotation's "
+                         f"retraction (reduce grid.dt or the angular velocity)")
 
 
 class FieldTable(_Table):
@@ -240,7 +300,7 @@ class ScalarConfig(_Table):
     """A scalar field with an exact solution: the sine-Gordon kink or a wave pulse."""
 
     model: Literal["sine-gordon", "wave"]
-    name: str = "scalar"
+    name: Annotated[str, AfterValidator(_check_name)] = "scalar"
     description: str = ""
     quadrature: Literal["triangle", "trapezoidal", "midpoint"] = "triangle"
     field: FieldTable = FieldTable()
@@ -281,7 +341,8 @@ def _problems(error: ValidationError) -> list[tuple[str, str]]:
             message = f"must be one of {ctx['expected_tags']} (got {ctx['tag']!r})"
         elif item["type"] == "extra_forbidden":
             message = "unknown key"
-        elif "input" in item and item["type"] not in ("missing", "union_tag_invalid"):
+        elif ("input" in item and item["type"] not in ("missing", "union_tag_invalid")
+              and not isinstance(item["input"], dict) and "got " not in message):
             message = f"{message} (got {item['input']!r})"
         out.append((".".join(loc), message))
     return out
@@ -304,17 +365,40 @@ def load_config(path: str | Path) -> BeamConfig | ScalarConfig:
     """Read and validate a TOML configuration file."""
     path = Path(path)
     try:
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError([("", f"{size} bytes: a configuration has at most "
+                                    f"{MAX_CONFIG_BYTES} bytes")], str(path))
         text = path.read_text()
     except OSError as exc:
-        raise ConfigError([("", f"cannot read it: {exc.strerror}")], str(path)) from None
+        raise ConfigError([("", f"cannot read it: {exc.strerror or exc}")], str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError([("", f"not UTF-8 text: {exc.reason} at byte {exc.start}")],
+                          str(path)) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError([("", f"not valid TOML: {exc}")], str(path)) from None
+    except RecursionError:
+        raise ConfigError([("", f"nested too deeply (at most {MAX_CONFIG_DEPTH} levels)")],
+                          str(path)) from None
+    depth = _depth(data)
+    if depth > MAX_CONFIG_DEPTH:
+        raise ConfigError([("", f"nested {depth} levels deep (at most {MAX_CONFIG_DEPTH})")],
+                          str(path))
     config = parse_config(data, str(path))
     if "name" not in data:
-        config = config.model_copy(update={"name": path.stem})
+        stem = re.sub(r"[^A-Za-z0-9._+-]", "-", path.stem).lstrip(".") or "config"
+        config = config.model_copy(update={"name": stem[:200]})
     return config
+
+
+def _depth(value, level: int = 0) -> int:
+    """The nesting depth of parsed TOML (tables and arrays), stopping past the limit."""
+    if level > MAX_CONFIG_DEPTH:
+        return level
+    items = value.values() if isinstance(value, dict) else value if isinstance(value, list) else ()
+    return max((_depth(v, level + 1) for v in items), default=level)
 
 
 def builtin_configs() -> dict[str, BeamConfig | ScalarConfig]:
