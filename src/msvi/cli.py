@@ -32,12 +32,23 @@ def _load_problem(model: str):
         raise click.UsageError(f"unknown model {model!r}: use one of {', '.join(VERIFY_MODELS)} "
                                f"or package.module:factory")
     module_name, _, attr = model.partition(":")
+    if not module_name or module_name.startswith(".") or not attr:
+        raise click.UsageError(f"cannot load model {model!r}: give an absolute "
+                               f"package.module:factory")
     try:
         factory = getattr(importlib.import_module(module_name), attr)
-    except (ImportError, AttributeError, ValueError) as exc:
+    except SystemExit as exc:
+        raise click.UsageError(f"cannot load model {model!r}: its module called "
+                               f"sys.exit({exc.code!r}) on import") from None
+    except Exception as exc:   # ImportError, SyntaxError, whatever the module raises
         raise click.UsageError(f"cannot load model {model!r}: {type(exc).__name__}: {exc}") from None
+    if not callable(factory):
+        raise click.UsageError(f"cannot load model {model!r}: {attr} is a "
+                               f"{type(factory).__name__}, not a factory")
     try:
         made = factory()
+    except SystemExit as exc:
+        raise click.UsageError(f"model factory {model!r} called sys.exit({exc.code!r})") from None
     except Exception as exc:
         raise click.UsageError(f"model factory {model!r} failed: {type(exc).__name__}: {exc}") from None
     if isinstance(made, DiscreteLagrangian):
@@ -48,6 +59,23 @@ def _load_problem(model: str):
                            f"msvi.structure.report.Problem, got {type(made).__name__}")
 
 
+def _check_density(problem) -> None:
+    """The density is finite on the problem's data (a density that is not, e.g. +inf
+    everywhere, has zero or NaN derivatives and would pass checks vacuously)."""
+    lag, g = problem.lagrangian, problem.grid
+    phi0, phi1 = np.asarray(problem.phi0), np.asarray(problem.phi1)
+    if not (np.isfinite(phi0).all() and np.isfinite(phi1).all()):
+        raise ValueError("the problem's data phi0, phi1 are not finite")
+    if problem.direction == "time":   # the triangle ((0,0), (1,0), (0,1))
+        values = (phi0[0], phi1[0], phi0[1])
+    else:                             # slices: phi0 = phi[:, 0], phi1 = phi[:, 1]
+        values = (phi0[0], phi0[1], phi1[0])
+    value = np.asarray(lag(*values, dt=g.dt, ds=g.ds))
+    if not np.isfinite(value).all():
+        raise ValueError(f"the density is not finite on the problem's data (L_d = "
+                         f"{value.ravel()[0]!r} on the first cell)")
+
+
 def _switch_direction(problem, direction: str):
     """March the other way from the first two slices of the problem's own solution."""
     import dataclasses
@@ -55,7 +83,10 @@ def _switch_direction(problem, direction: str):
     from .solvers import space_stepping, time_stepping
 
     march = time_stepping if problem.direction == "time" else space_stepping
-    phi = march(problem.lagrangian, problem.grid, problem.phi0, problem.phi1).phi
+    phi = np.asarray(march(problem.lagrangian, problem.grid, problem.phi0, problem.phi1).phi)
+    if not np.isfinite(phi).all():
+        raise ValueError(f"the {problem.direction} march of the problem's own solution is not "
+                         f"finite, so it gives no data for the other direction")
     first, second = (phi[:, 0], phi[:, 1]) if direction == "space" else (phi[0], phi[1])
     return dataclasses.replace(problem, direction=direction, phi0=first, phi1=second)
 
@@ -74,12 +105,13 @@ def verify(model: str, as_json: bool, direction: str | None, sides: str | None) 
     from .structure.report import verify as run_verify
 
     problem = _load_problem(model)
-    if direction is not None and direction != problem.direction:
-        problem = _switch_direction(problem, direction)
-    if sides == "prescribed":
-        first = np.asarray(problem.phi0)
-        problem = dataclasses.replace(problem, sides=(first[0], first[-1]))
     try:
+        _check_density(problem)
+        if direction is not None and direction != problem.direction:
+            problem = _switch_direction(problem, direction)
+        if sides == "prescribed":
+            first = np.asarray(problem.phi0)
+            problem = dataclasses.replace(problem, sides=(first[0], first[-1]))
         checks, run = run_verify(problem)
     except Exception as exc:
         click.echo(f"msvi: model {model!r} failed to evaluate: {type(exc).__name__}: {exc}",
@@ -138,17 +170,22 @@ def _fail(message: str, status: int):
               help="Continue an interrupted time-stepping run from its checkpoint.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no report.")
 @click.option("-v", "--verbose", is_flag=True, help="Solver details on stderr.")
+@click.option("--force", is_flag=True,
+              help="Run a march that is predicted unstable (the prediction is recorded in "
+                   "summary.json).")
 @click.option("--debug", is_flag=True, help="Show the traceback of an error.")
 def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
-        debug: bool) -> None:
+        force: bool, debug: bool) -> None:
     """Run a built-in SCENARIO (default: the seed's beam example) or a CONFIG.toml.
 
     Writes solution.nc, summary.json, the figures and (beam) ParaView files into the output
-    folder. Exit status 0 on success, 1 on a numerical failure (what was computed is still
-    written), 2 on bad input.
+    folder. Before computing, the memory needed, the predicted stability of the march and
+    the output folder are checked (docs/safety.md). Exit status 0 on success, 1 on a
+    numerical failure (what was computed is still written) or an output that cannot be
+    written, 2 on bad input (nothing computed, no folder created).
     """
     from .config import ConfigError, resolve
-    from .runner import InputError, run as run_config
+    from .runner import InputError, OutputError, run as run_config
 
     def log(message: str) -> None:
         click.echo(f"msvi: {message}", err=True)
@@ -161,7 +198,11 @@ def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
                 f"--resume to continue it instead)")
         progress = not quiet and sys.stderr.isatty()
         result = run_config(config, out, resume=resume, progress=progress,
-                            log=log if verbose else None)
+                            log=log if verbose else None, force=force)
+    except OutputError as exc:
+        if debug:
+            raise
+        _fail(str(exc), 1)
     except (ConfigError, InputError, ValueError, TypeError) as exc:
         if debug:
             raise
@@ -177,9 +218,14 @@ def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
         _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the "
               f"traceback)", 1)
     summary = result.summary
+    stability = summary.get("stability", {})
+    if stability.get("forced") and not quiet:
+        g = stability["amplification"]
+        g = f"{g:.4g}" if isinstance(g, float) else str(g)
+        log(f"--force: ran a march predicted unstable (G = {g}); recorded in summary.json")
     if not quiet:
         for key, value in summary.items():
-            if key in ("failure", "largest_strain", "description"):
+            if key in ("failure", "largest_strain", "description", "stability"):
                 continue
             click.echo(f"{key:28s} {value:.6g}" if isinstance(value, float)
                        else f"{key:28s} {value}")
@@ -194,17 +240,26 @@ def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
 
 def _results_folder(folder: Path) -> Path:
     if not (folder / "summary.json").exists() and not (folder / "solution.nc").exists():
-        click.echo(f"msvi: {folder} holds no msvi results (no summary.json or solution.nc)",
-                   err=True)
-        sys.exit(2)
+        _fail(f"{folder} holds no msvi results (no summary.json or solution.nc)", 2)
     return folder
 
 
 @main.command()
 @click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
 def show(folder: Path) -> None:
-    """Print the summary of a finished run in FOLDER."""
-    summary = json.loads((_results_folder(folder) / "summary.json").read_text())
+    """Print the summary of a finished run in FOLDER (exit status 2 when there is none or it
+    cannot be read)."""
+    path = _results_folder(folder) / "summary.json"
+    if not path.is_file():
+        _fail(f"{path} does not exist (the run was interrupted before writing it; `msvi plot "
+              f"{folder}` redraws the figures from solution.nc)", 2)
+    try:
+        summary = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        _fail(f"{path} is unreadable: {type(exc).__name__}: {exc}", 2)
+    if not isinstance(summary, dict):
+        _fail(f"{path} is not an msvi summary (a JSON {type(summary).__name__}, not an object)",
+              2)
     for key, value in summary.items():
         if isinstance(value, dict):
             value = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
@@ -221,11 +276,34 @@ def plot(folder: Path) -> None:
     from .io.results import read_netcdf
     from .plots import plot_all
 
+    import os
+
     path = _results_folder(folder) / "solution.nc"
     if not path.exists():
-        click.echo(f"msvi: {path} does not exist (the run stopped before any result)", err=True)
-        sys.exit(2)
-    for figure in plot_all(read_netcdf(path), folder):
+        _fail(f"{path} does not exist (the run stopped before any result)", 2)
+    if not path.is_file():
+        _fail(f"{path} is not a file", 2)
+    try:
+        dataset = read_netcdf(path)
+    except Exception as exc:   # OSError, ValueError of h5py/xarray for a damaged file
+        _fail(f"{path} is unreadable: {type(exc).__name__}: {exc}", 2)
+    kind = dataset.attrs.get("msvi_kind")
+    needed = {"beam": ("position", "rotation", "E_L", "E_N", "J_L", "J_N"),
+              "scalar field": ("phi",)}.get(kind)
+    if needed is None:
+        _fail(f"{path} is not an msvi solution (attribute msvi_kind = {kind!r})", 2)
+    missing = [v for v in needed if v not in dataset.variables]
+    if missing:
+        _fail(f"{path} lacks the variables {', '.join(missing)} of a {kind} solution", 2)
+    if not os.access(folder, os.W_OK | os.X_OK):
+        _fail(f"{folder} is not writable: the figures cannot be drawn there", 2)
+    try:
+        figures = plot_all(dataset, folder)
+    except OSError as exc:
+        _fail(f"cannot write the figures into {folder}: {exc.strerror or exc}", 2)
+    except (KeyError, ValueError, IndexError, TypeError) as exc:
+        _fail(f"{path} cannot be drawn: {type(exc).__name__}: {exc}", 2)
+    for figure in figures:
         click.echo(str(figure))
 
 

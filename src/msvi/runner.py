@@ -21,14 +21,12 @@ import numpy as np
 
 from .config import BeamConfig, ScalarConfig, as_dict, build, to_toml
 from .errors import NewtonError
+from .safety import (InputError, OutputError, OutputFolder, check_memory, check_stability,
+                     first_nonfinite)
 
-__all__ = ["RunResult", "InputError", "run", "CHECKPOINT"]
+__all__ = ["RunResult", "InputError", "OutputError", "run", "CHECKPOINT"]
 
 CHECKPOINT = "checkpoint.npz"
-
-
-class InputError(ValueError):
-    """The run cannot start: bad values, a checkpoint of another configuration, ..."""
 
 
 @dataclasses.dataclass
@@ -50,7 +48,83 @@ def _version() -> str:
 def _write_json(path: Path, data: dict) -> Path:
     from .io.atomic import atomic_write
 
-    return atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=2) + "\n"))
+    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def _finite_summary(summary: dict) -> list[str]:
+    """Replace the non-finite numbers of ``summary`` (nested one level) by ``None``; returns
+    their keys."""
+    bad = []
+    for key, value in list(summary.items()):
+        if isinstance(value, float) and not np.isfinite(value):
+            summary[key] = None
+            bad.append(key)
+        elif isinstance(value, dict):
+            for k, v in list(value.items()):
+                if isinstance(v, float) and not np.isfinite(v):
+                    value[k] = None
+                    bad.append(f"{key}.{k}")
+    return bad
+
+
+def _nonfinite_variables(dataset) -> list[str]:
+    return [name for name, var in dataset.data_vars.items()
+            if np.issubdtype(var.dtype, np.floating) and not np.isfinite(var.values).all()]
+
+
+def _stop_at_nonfinite(summary: dict, solution, grid, direction: str, method: str, what: str):
+    """The solution up to the first level (slice) with a value that is not finite, and the
+    failure recorded in ``summary``; ``solution`` itself where every value is finite."""
+    if solution is None:
+        return None
+    axis = 1 if direction == "space" else 0
+    k = first_nonfinite(solution.phi, axis)
+    if k is None:
+        return solution
+    level = "slice a" if direction == "space" else "level j"
+    message = (f"the march produced a value of {what} that is not finite at {level} = {k} "
+               f"(the data or the steps are outside the range the scheme resolves); the "
+               f"outputs hold the {k} {level.split()[0]}s before it")
+    summary.update(status="failed", failure={"kind": "non-finite", "quantity": what,
+                                             "node": [k, 0] if axis == 0 else [0, k],
+                                             "message": message})
+    phi = solution.phi[:, :k] if axis == 1 else solution.phi[:k]
+    return _partial(grid, phi, direction, method, {})
+
+
+def _refuse_nonfinite(summary: dict, dataset) -> bool:
+    """Record in ``summary`` the variables (and summary figures) that are not finite; True
+    when there are some: then no result file is written, only ``summary.json``."""
+    variables = _nonfinite_variables(dataset) if dataset is not None else []
+    figures = _finite_summary(summary)
+    if not variables and not figures:
+        return False
+    names = ", ".join(variables + figures)
+    message = (f"non-finite values in {names} (an overflow: the data, gravity or the steps "
+               f"are beyond what float64 holds)")
+    if variables:
+        message += "; no solution.nc, figures or ParaView files written"
+    failure = summary.get("failure")
+    if failure is None:
+        summary.update(status="failed", failure={"kind": "non-finite",
+                                                 "quantity": variables + figures,
+                                                 "message": message})
+    else:      # a Newton failure whose residual (or diagnostics) overflowed: keep its node
+        failure.update(non_finite=variables + figures,
+                       message=f"{failure.get('message', '')}; {message}")
+        summary["status"] = "failed"
+    return bool(variables)
+
+
+def _write(out: Path, write):
+    """Run the writes of the outputs; an OSError (disk full, ...) becomes an OutputError."""
+    try:
+        return write()
+    except OSError as exc:
+        raise OutputError(f"writing the outputs into {out} failed: "
+                          f"{exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename
+                                                      else "")) from None
 
 
 def _partial(solution_grid, g, direction: str, method: str, info: dict):
@@ -128,7 +202,8 @@ class _Chunks:
         self.bar.close()
 
 
-def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: bool, log):
+def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: bool, log,
+              extra: dict):
     from .io.checkpoint import read_checkpoint, write_checkpoint
     from .io.paraview import write_paraview
     from .io.results import beam_dataset, write_netcdf
@@ -139,7 +214,11 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
     checkpoint_path = out / CHECKPOINT
     options, start_level, files = {}, 1, []
     if resume and time_march and checkpoint_path.exists():
-        state, saved = read_checkpoint(checkpoint_path)
+        try:
+            state, saved = read_checkpoint(checkpoint_path)
+        except ValueError as exc:
+            raise InputError(f"checkpoint {checkpoint_path} unreadable: {exc}; rerun without "
+                             f"--resume to start the run over") from None
         if saved != text:
             raise InputError(f"{checkpoint_path} was written by another configuration; remove "
                              f"it or run that configuration with --resume")
@@ -150,7 +229,7 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
         log(f"no checkpoint in {out}: starting from the beginning")
 
     def save(state):
-        write_checkpoint(checkpoint_path, state, text, _version())
+        _write(out, lambda: write_checkpoint(checkpoint_path, state, text, _version()))
 
     total = (grid.N if time_march else grid.A) - 1
     chunks = _Chunks(total, start_level - 1, progress, log, save if time_march else None,
@@ -159,7 +238,7 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
                "msvi_version": _version(), "direction": scenario.direction, "status": "ok",
                "material": scenario.beam.material.name, "section": scenario.beam.section.name,
                "quadrature": scenario.beam.quadrature, "N": grid.N, "A": grid.A, "dt": grid.dt,
-               "ds": grid.ds}
+               "ds": grid.ds, **extra}
     if start_level > 1:
         summary["resumed_from_level"] = start_level
     clock = time.perf_counter()
@@ -174,25 +253,32 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
     finally:
         chunks.close()
     summary["wall_time_s"] = time.perf_counter() - clock
-    out.mkdir(parents=True, exist_ok=True)
+    solution = _stop_at_nonfinite(summary, solution, grid, scenario.direction, method,
+                                  "the configurations g")
+    dataset = None
     if solution is not None:
         summary["steps_computed"] = int((solution.grid.N if time_march else solution.grid.A) - 1)
         if solution.residual.size:
             summary["largest_newton_residual"] = float(solution.residual.max())
-        summary.update(_beam_figures(scenario.beam, solution))
-        dataset = beam_dataset(scenario.beam, solution, config=as_dict(config))
+        with np.errstate(all="ignore"):
+            summary.update(_beam_figures(scenario.beam, solution))
+            dataset = beam_dataset(scenario.beam, solution, config=as_dict(config))
         dataset.attrs["config_toml"] = text
-        files.append(write_netcdf(dataset, out / "solution.nc"))
-        files += plot_all(dataset, out)
-        stride = config.output.paraview_stride or max(1, solution.grid.N // 50)
-        files.append(write_paraview(dataset, out / "paraview", stride=stride))
-    files.append(_write_json(out / "summary.json", summary))
+    if not _refuse_nonfinite(summary, dataset) and dataset is not None:
+        def write_results():
+            files.append(write_netcdf(dataset, out / "solution.nc"))
+            files.extend(plot_all(dataset, out))
+            stride = config.output.paraview_stride or max(1, solution.grid.N // 50)
+            files.append(write_paraview(dataset, out / "paraview", stride=stride))
+
+        _write(out, write_results)
+    files.append(_write(out, lambda: _write_json(out / "summary.json", summary)))
     if summary["status"] == "ok" and checkpoint_path.exists():
         checkpoint_path.unlink()    # the run is complete: solution.nc holds it all
     return summary, files
 
 
-def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log):
+def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log, extra: dict):
     from .io.results import scalar_dataset, write_netcdf
     from .plots import plot_all
 
@@ -200,7 +286,7 @@ def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log):
     summary = {"scenario": config.name, "description": config.description,
                "model": config.model, "msvi_version": _version(),
                "direction": scenario.direction, "status": "ok",
-               "N": grid.N, "A": grid.A, "dt": grid.dt, "ds": grid.ds}
+               "N": grid.N, "A": grid.A, "dt": grid.dt, "ds": grid.ds, **extra}
     total = (grid.N if scenario.direction == "time" else grid.A) - 1
     chunks = _Chunks(total, 0, progress, log, None,
                      "step" if scenario.direction == "time" else "slice")
@@ -216,35 +302,57 @@ def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log):
     finally:
         chunks.close()
     summary["wall_time_s"] = time.perf_counter() - clock
-    out.mkdir(parents=True, exist_ok=True)
+    solution = _stop_at_nonfinite(summary, solution, grid, scenario.direction,
+                                  f"{scenario.direction} stepping", "the field phi")
+    dataset = None
     if solution is not None:
         if solution.residual.size:
             summary["largest_newton_residual"] = float(solution.residual.max())
-        summary.update(scenario.figures(solution))
-        energy = scenario.energy(solution.phi, solution.grid)
-        dataset = scalar_dataset(solution, energy=energy, config=as_dict(config))
+        with np.errstate(all="ignore"):
+            summary.update(scenario.figures(solution))
+            energy = scenario.energy(solution.phi, solution.grid)
+            dataset = scalar_dataset(solution, energy=energy, config=as_dict(config))
         dataset.attrs["config_toml"] = to_toml(config)
-        files.append(write_netcdf(dataset, out / "solution.nc"))
-        files += plot_all(dataset, out)
-    files.append(_write_json(out / "summary.json", summary))
+    if not _refuse_nonfinite(summary, dataset) and dataset is not None:
+        def write_results():
+            files.append(write_netcdf(dataset, out / "solution.nc"))
+            files.extend(plot_all(dataset, out))
+
+        _write(out, write_results)
+    files.append(_write(out, lambda: _write_json(out / "summary.json", summary)))
     return summary, files
 
 
 def run(config: BeamConfig | ScalarConfig, out: str | Path, *, resume: bool = False,
-        progress: bool = False, log: Callable[[str], None] | None = None) -> RunResult:
+        progress: bool = False, log: Callable[[str], None] | None = None,
+        force: bool = False) -> RunResult:
     """Run ``config`` and write its outputs into ``out``.
 
-    Raises :class:`InputError` (or the ``ValueError`` of a constructor) when the run cannot
-    start; a numerical failure is not raised but reported as ``status = "failed"`` with the
-    node and the residual, after writing what was computed.
+    Before computing (msvi.safety, docs/safety.md): the memory the run needs, the predicted
+    stability of the march (a predicted instability is refused unless ``force``; the
+    prediction is recorded in the summary as ``stability``) and the output folder (creatable,
+    writable, room for the outputs, locked against a second run). Each refusal raises
+    :class:`InputError` (or the ``ValueError`` of a constructor) and creates no folder.
+
+    A numerical failure is not raised but reported as ``status = "failed"`` with the node and
+    the residual, after writing what was computed; so is a march that produced values that
+    are not finite (``failure.kind = "non-finite"``, the outputs cut before the first bad
+    level; no result file is written where the diagnostics themselves overflow). An output
+    that cannot be written raises :class:`OutputError`.
     """
     out = Path(out)
     try:
-        scenario = build(config)
-    except (ValueError, TypeError) as exc:
+        with np.errstate(over="raise", divide="raise", invalid="raise"):
+            scenario = build(config)
+    except (ValueError, TypeError, FloatingPointError, OverflowError, ZeroDivisionError) as exc:
         raise InputError(str(exc)) from None
-    if isinstance(config, BeamConfig):
-        summary, files = _run_beam(config, scenario, out, resume, progress, log)
-    else:
-        summary, files = _run_scalar(config, scenario, out, progress, log)
+    estimate = check_memory(config)
+    extra = {"stability": check_stability(config, scenario, force=force)}
+    if extra["stability"].get("forced") and log is not None:
+        log(f"--force: {extra['stability']['message']}")
+    with OutputFolder(out, disk=estimate["disk"]):
+        if isinstance(config, BeamConfig):
+            summary, files = _run_beam(config, scenario, out, resume, progress, log, extra)
+        else:
+            summary, files = _run_scalar(config, scenario, out, progress, log, extra)
     return RunResult(summary["status"], summary, files)

@@ -3,13 +3,17 @@
 The file holds the march state (every level computed so far and the march's carried
 momentum) and the TOML text of the configuration that produced it, so that a resumed run
 can refuse a checkpoint of another configuration. It is written atomically (a crash leaves
-the previous checkpoint intact) and read back without pickles. The state of a rectangle
+the previous checkpoint intact) and read back without pickles. A SHA-256 checksum of every
+array (name, dtype, shape and bytes) is stored beside them as ``checksum``; a file that is
+truncated, empty, not a checkpoint, or altered by as little as one byte is refused on reading
+with a ``ValueError`` that says why. The state of a rectangle
 march (:class:`~msvi.lie.rectangle_marching.RectangleMarchState`) is marked by its array
 ``cell = "rectangle"`` and read back as one, with its quadrature.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 
@@ -26,11 +30,24 @@ def write_checkpoint(path: str | os.PathLike, state: MarchState, config_toml: st
                      version: str) -> Path:
     """Write ``state`` and the configuration text to ``path`` (atomic)."""
     path = Path(path)
+    arrays = {"config_toml": np.asarray(config_toml), "msvi_version": np.asarray(version),
+              **state.arrays()}
+    arrays["checksum"] = np.asarray(checksum(arrays))
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:   # a file object: np.savez would append .npz to a name
-            np.savez(fh, config_toml=np.asarray(config_toml), msvi_version=np.asarray(version),
-                     **state.arrays())
+            np.savez(fh, **arrays)
+            fh.flush()
     return path
+
+
+def checksum(arrays: dict) -> str:
+    """SHA-256 (hex) of the arrays but ``checksum``: names in order, dtypes, shapes, bytes."""
+    h = hashlib.sha256()
+    for name in sorted(k for k in arrays if k != "checksum"):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}\0{a.dtype.str}\0{a.shape}\0".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 def read_checkpoint(path: str | os.PathLike) -> tuple[MarchState, str]:
@@ -41,13 +58,19 @@ def read_checkpoint(path: str | os.PathLike) -> tuple[MarchState, str]:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"cannot read the checkpoint {path}: {exc}") from None
+    except Exception as exc:   # zipfile.BadZipFile, EOFError, OSError, ValueError, ...
+        raise ValueError(f"cannot read the checkpoint {path}: {type(exc).__name__}: "
+                         f"{exc or 'empty or truncated'}") from None
     if "config_toml" not in arrays:
         raise ValueError(f"{path} is not an msvi checkpoint (no configuration inside)")
+    if "checksum" not in arrays:
+        raise ValueError(f"{path} has no checksum (not written by this msvi)")
+    if str(arrays["checksum"]) != checksum(arrays):
+        raise ValueError(f"{path}: the checksum of its arrays does not match (the file was "
+                         f"altered or damaged)")
     kind = RectangleMarchState if "cell" in arrays else MarchState
     try:
         state = kind.from_arrays(arrays)
-    except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
+    except Exception as exc:
+        raise ValueError(f"{path}: {type(exc).__name__}: {exc}") from None
     return state, str(arrays["config_toml"])

@@ -20,7 +20,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from .predict import DEFAULT_THRESHOLD, predict
+from .predict import DEFAULT_THRESHOLD, predict, stability_check
 from ..quadrature import QUADRATURES
 from .problems import BUILTIN, MATERIALS, MODELS, Problem, builtin
 
@@ -89,17 +89,33 @@ def stability() -> None:
 @click.option("--threshold", type=float, default=DEFAULT_THRESHOLD, show_default=True,
               help="K: unstable iff the amplification over the march exceeds K")
 @click.option("--json", "as_json", is_flag=True, help="print the prediction as JSON")
-def predict_command(target, threshold, as_json, **options) -> None:
+@click.option("--quick", is_flag=True,
+              help="the fast check of `msvi run` (powers 2^i of the one-step matrix, or the "
+                   "symbol alone on large grids) instead of every power")
+def predict_command(target, threshold, as_json, quick, **options) -> None:
     """Predicted per-step spectral radius, amplification over the march, most dangerous mode
-    and verdict of TARGET (a scenario: """ + ", ".join(BUILTIN) + """, or a beam scenario)."""
+    and verdict of TARGET (a scenario: """ + ", ".join(BUILTIN) + """, or a beam scenario).
+
+    Exit status 0 with a verdict (stable or unstable), 2 for bad input (a step, count, speed,
+    side or threshold out of range, or a march too large for the full prediction)."""
     try:
         problem = problem_from(target, **options)
-        pred = predict(problem, threshold)
-    except (ValueError, NotImplementedError) as exc:
-        raise click.ClickException(str(exc)) from None
+        pred = (stability_check if quick else predict)(problem, threshold)
+    except (ValueError, TypeError, NotImplementedError, MemoryError) as exc:
+        hint = ("" if quick or "beyond the" not in str(exc)
+                else " (--quick gives the fast prediction)")
+        raise click.UsageError(f"{exc}{hint}") from None
     d = pred.to_dict()
     if as_json:
         click.echo(json.dumps(d, indent=2, default=_json))
+        return
+    if pred.method != "matrix":
+        click.echo(f"{problem.name or problem.model}: {problem.direction} stepping, "
+                   f"N = {problem.N}, A = {problem.A}, {pred.method} prediction: per-step symbol "
+                   f"radius {pred.symbol_radius:.6f}, amplification over {pred.steps} steps "
+                   f"G = {pred.amplification:.4g} (at step {pred.peak_step})")
+        click.echo(f"verdict: {pred.verdict} (K = {threshold:g}, margin {pred.margin:+.2f} "
+                   f"decades)")
         return
     p = problem
     cells = "" if p.quadrature == "triangle" else f" ({p.quadrature} rectangle cells)"

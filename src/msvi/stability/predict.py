@@ -34,12 +34,18 @@ import numpy as np
 from .linear import lie_stencil, one_step_matrix, scalar_stencil, symbol_radius
 from .problems import Problem
 
-__all__ = ["Prediction", "predict", "stencil_of", "march_amplification", "RADIUS_TOL"]
+__all__ = ["Prediction", "predict", "stability_check", "stencil_of", "march_amplification",
+           "sampled_amplification", "RADIUS_TOL", "MAX_STEPS", "MAX_DIM"]
 
 #: tolerance on a spectral radius of 1 (double roots on the unit circle, e.g. the constant mode
 #: ``z = 1`` of every ``θ = 0`` symbol, are computed as ``1 ± O(sqrt(eps))``)
 RADIUS_TOL = 1e-6
 DEFAULT_THRESHOLD = 1e6
+#: the largest march (steps) and finite one-step matrix (dimension) of :func:`predict`, which
+#: takes every power of the matrix: beyond them it is refused (``ValueError``) and
+#: :func:`stability_check` (powers by squaring, or the symbol alone) is the tool
+MAX_STEPS = 200_000
+MAX_DIM = 2_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,6 +71,10 @@ class Prediction:
     mode: dict
     courant: dict
     threshold: float = DEFAULT_THRESHOLD
+    #: ``"matrix"`` (every power of the finite matrix, :func:`predict`), ``"sampled"``
+    #: (powers ``2^i`` and ``n`` by squaring) or ``"symbol"`` (``ρ_symbol^n``), see
+    #: :func:`stability_check`
+    method: str = "matrix"
 
     @property
     def amplification(self) -> float:
@@ -108,6 +118,7 @@ class Prediction:
             "threshold": self.threshold,
             "verdict": self.verdict,
             "margin": self.margin,
+            "method": self.method,
         }
 
 
@@ -222,9 +233,16 @@ def predict(problem: Problem, threshold: float = DEFAULT_THRESHOLD,
     ``thetas``: the Fourier angles at which the symbol is evaluated (default 2001 points of
     ``[0, π]``).
     """
-    threshold = float(threshold)
-    if not threshold > 1:
-        raise ValueError(f"the amplification threshold must exceed 1, got threshold={threshold!r}")
+    threshold = _threshold(threshold)
+    if problem.steps > MAX_STEPS:
+        raise ValueError(f"a march of {problem.steps} steps is beyond the {MAX_STEPS} of the "
+                         f"full prediction (every power of the one-step matrix); "
+                         f"msvi.stability.stability_check gives the sampled one")
+    dim = _dimension(problem)
+    if dim > MAX_DIM:
+        raise ValueError(f"the one-step matrix of {problem.transverse} transverse intervals "
+                         f"has dimension {dim}, beyond the {MAX_DIM} of the full prediction; "
+                         f"msvi.stability.stability_check gives the symbol's")
     st = stencil_of(problem)
     rho_sym, theta = symbol_radius(st, thetas)
     step = one_step_matrix(st, problem.transverse, *problem.sides)
@@ -235,3 +253,108 @@ def predict(problem: Problem, threshold: float = DEFAULT_THRESHOLD,
                           node_centred=len(step.free) == problem.transverse + 1)
     return Prediction(problem, problem.steps, rho_sym, theta, radius, float(log_g), int(k),
                       float(log_w), mode, _courant(problem), threshold)
+
+
+def _threshold(threshold) -> float:
+    threshold = float(threshold)
+    if not (threshold > 1 and math.isfinite(threshold)):
+        raise ValueError(f"the amplification threshold must be finite and exceed 1, got "
+                         f"threshold={threshold!r}")
+    return threshold
+
+
+def _dimension(problem: Problem) -> int:
+    """The dimension ``2 f m`` of the finite one-step matrix (``f <= transverse + 1``)."""
+    m = 6 if problem.is_lie else 1
+    return 2 * (problem.transverse + 1) * m
+
+
+def sampled_amplification(M: np.ndarray, n: int):
+    """``(log10 G, k*, log10 G_worst)`` from the powers ``M^k``, ``k = 1..16``, ``2^i`` and
+    ``n``, by repeated squaring (``O(log n)`` products; rescaled as they grow). A lower bound
+    of :func:`march_amplification`'s figures, equal to them where the growth is monotone."""
+    n = int(n)
+    size = M.shape[0]
+    best, k_best, worst = -math.inf, 1, -math.inf
+
+    def note(P, log_scale, k):
+        nonlocal best, k_best, worst
+        fro = np.linalg.norm(P)
+        if fro == 0 or not np.isfinite(fro):
+            return
+        value = log_scale + math.log10(fro / math.sqrt(size))
+        if value > best:
+            best, k_best = value, k
+        two = _norm2(P)[0]
+        if two > 0:
+            worst = max(worst, log_scale + math.log10(two))
+
+    def rescale(P, log_scale):
+        fro = np.linalg.norm(P)
+        if fro > 1e100:
+            return P / fro, log_scale + math.log10(fro)
+        return P, log_scale
+
+    P, log_p = np.eye(size), 0.0
+    for k in range(1, min(n, 16) + 1):          # the first steps, where transients peak
+        P, log_p = rescale(M @ P, log_p)
+        note(P, log_p, k)
+    powers = [(M.copy(), 0.0)]                   # M^(2^i)
+    while 2 ** len(powers) <= n:
+        Q, log_q = powers[-1]
+        Q, log_q = rescale(Q @ Q, 2 * log_q)
+        powers.append((Q, log_q))
+        if 2 ** (len(powers) - 1) > 16:
+            note(Q, log_q, 2 ** (len(powers) - 1))
+    R, log_r, rest = np.eye(size), 0.0, n        # M^n from the binary digits of n
+    for i, (Q, log_q) in enumerate(powers):
+        if rest >> i & 1:
+            R, log_r = rescale(Q @ R, log_r + log_q)
+    note(R, log_r, n)
+    return best, k_best, worst
+
+
+def stability_check(problem: Problem, threshold: float = DEFAULT_THRESHOLD, *,
+                    lagrangian=None, wave_speeds: dict | None = None) -> Prediction:
+    """A fast prediction of ``problem``'s march, for any grid: the check ``msvi run`` makes
+    before computing (docs/safety.md).
+
+    Where the finite one-step matrix has at most :data:`MAX_DIM` rows, ``G`` is taken over
+    the powers ``M^k`` for ``k <= 16``, ``k = 2^i`` and ``k = n`` (``method = "sampled"``,
+    ``O(log n)`` matrix products, so a march of ``10⁹`` steps is as quick as one of ``10³``);
+    beyond, from the Fourier symbol alone, ``G = max(ρ, 1)^n`` (``method = "symbol"``).
+    ``lagrangian``: the density to linearize in place of ``problem.lagrangian()`` (a beam of
+    another material or section; it must be G-invariant, i.e. without gravity). Raises
+    ``ValueError`` for a bad problem or threshold. ``wave_speeds``: the speeds of the
+    reported Courant numbers (default: the problem's).
+
+        >>> from msvi.stability import Problem, stability_check
+        >>> p = Problem("wave", "time", dt=0.1, ds=0.05, N=100, A=40)   # c dt/ds = 2
+        >>> stability_check(p).verdict
+        'unstable'
+    """
+    threshold = _threshold(threshold)
+    lag = problem.lagrangian() if lagrangian is None else lagrangian
+    if problem.is_lie:
+        st = lie_stencil(lag, problem.dt, problem.ds, velocity=problem.velocity,
+                         strain=problem.strain)
+    else:
+        st = scalar_stencil(lag, problem.dt, problem.ds, problem.state)
+    if problem.direction == "space":
+        st = st.transposed()
+    rho_sym, theta = symbol_radius(st, np.linspace(0.0, np.pi, 401))
+    n = problem.steps
+    speeds = problem.wave_speeds() if wave_speeds is None else wave_speeds
+    courant = {k: float(v * problem.dt / problem.ds) for k, v in speeds.items()}
+    mode = {"component": st.names[0], "component_index": 0, "component_fraction": float("nan"),
+            "wavenumber_index": -1, "theta": theta}
+    if _dimension(problem) <= MAX_DIM:
+        step = one_step_matrix(st, problem.transverse, *problem.sides)
+        log_g, k, log_w = sampled_amplification(step.M, n)
+        radius = float("nan")
+        return Prediction(problem, n, rho_sym, theta, radius, float(log_g), int(k),
+                          float(log_w), mode, courant, threshold, "sampled")
+    log_g = n * math.log10(max(rho_sym, 1.0))
+    return Prediction(problem, n, rho_sym, theta, rho_sym, log_g, n, log_g, mode, courant,
+                      threshold, "symbol")
+

@@ -1,0 +1,354 @@
+"""The checks ``msvi run`` makes before it computes, and on what it computed (docs/safety.md).
+
+Before any computation, in this order (each refusal is an :class:`InputError`: exit status 2,
+and no output folder is created for it):
+
+1. the configuration (:mod:`msvi.config`: types, ranges, coordinates that would overflow,
+   admissible initial data of the beam);
+2. the memory the march and its outputs will hold (:func:`memory_estimate`) against the
+   memory available (:func:`available_memory`);
+3. the linear stability of the march (:func:`check_stability`, the fast predictor
+   :func:`msvi.stability.stability_check`): a predicted instability is refused unless
+   ``force``;
+4. the output folder (:class:`OutputFolder`): it exists or can be created, is writable, has
+   room for the outputs, and no other run holds its lock ``.msvi.lock``; temporary files left
+   by killed writes (``.*.tmp``) are removed.
+
+After the march, :func:`first_nonfinite` finds the first level (slice) holding a value that
+is not finite, so that nothing non-finite is written as if it were a result.
+"""
+
+from __future__ import annotations
+
+import errno
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["InputError", "OutputError", "memory_estimate", "available_memory", "check_memory",
+           "stability_problem", "check_stability", "OutputFolder", "first_nonfinite",
+           "LOCK", "BYTES_PER_NODE"]
+
+LOCK = ".msvi.lock"
+
+#: bytes held per node of the grid ``(j, a)`` by a run, march and outputs together: for the
+#: beam the configurations ``g`` (16 float64), the rates ``ξ, η`` and momenta ``μ, λ`` (6
+#: each), positions and rotations of the dataset (12), and their working copies; for a scalar
+#: field ``φ``, the exact solution, the error and the dataset's copy
+BYTES_PER_NODE = {"beam": 8 * 16 * 6, "scalar": 8 * 8}
+#: bytes written per node: solution.nc (the dataset, float64) and, for the beam, the ASCII
+#: ParaView frames of about 50 levels
+DISK_BYTES_PER_NODE = {"beam": 8 * 60, "scalar": 8 * 2}
+#: fixed costs: the interpreter, JAX and its compiled programs [bytes]; figures on disk
+BASE_MEMORY = 1 << 30
+BASE_DISK = 8 << 20
+
+
+class InputError(ValueError):
+    """The run cannot start: bad values, a checkpoint of another configuration, a predicted
+    instability, too little memory, an output folder that cannot be used, ..."""
+
+
+class OutputError(OSError):
+    """An output could not be written (disk full, folder removed, ...): exit status 1."""
+
+
+def memory_estimate(config) -> dict:
+    """The memory and disk a run of ``config`` needs: ``{"memory": bytes, "disk": bytes,
+    "nodes": (N+1)(A+1), "bytes_per_node": ...}`` (every level of the march is kept)."""
+    from .config import BeamConfig
+
+    kind = "beam" if isinstance(config, BeamConfig) else "scalar"
+    g = config.grid
+    nodes = (g.N + 1) * (g.A + 1)
+    return {"memory": BASE_MEMORY + nodes * BYTES_PER_NODE[kind],
+            "disk": BASE_DISK + nodes * DISK_BYTES_PER_NODE[kind],
+            "nodes": nodes, "bytes_per_node": BYTES_PER_NODE[kind]}
+
+
+def available_memory() -> int | None:
+    """The memory this process may still use [bytes]: ``MemAvailable`` of ``/proc/meminfo``,
+    bounded by a cgroup limit and ``RLIMIT_AS`` where there are; ``None`` where unknown."""
+    limits = []
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    limits.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            text = Path(path).read_text().strip()
+            if text.isdigit() and int(text) < 1 << 60:
+                usage = 0
+                for used in ("/sys/fs/cgroup/memory.current",
+                             "/sys/fs/cgroup/memory/memory.usage_in_bytes"):
+                    if Path(used).exists():
+                        usage = int(Path(used).read_text().strip())
+                        break
+                limits.append(max(int(text) - usage, 0))
+                break
+        except (OSError, ValueError):
+            pass
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+        if soft != resource.RLIM_INFINITY:
+            limits.append(soft)
+    except (ImportError, OSError, ValueError):
+        pass
+    return min(limits) if limits else None
+
+
+def _size(n: float) -> str:
+    for unit, scale in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{int(n)} bytes"
+
+
+def check_memory(config, available: int | None = None) -> dict:
+    """Refuse (:class:`InputError`) a run whose :func:`memory_estimate` exceeds the memory
+    available; returns the estimate."""
+    estimate = memory_estimate(config)
+    available = available_memory() if available is None else available
+    if available is not None and estimate["memory"] > available:
+        g = config.grid
+        long = "N" if config.march.direction == "time" else "A"
+        raise InputError(
+            f"the run needs about {_size(estimate['memory'])} of memory ((N+1)(A+1) = "
+            f"{g.N + 1} x {g.A + 1} nodes kept, {estimate['bytes_per_node']} bytes each, and "
+            f"{_size(BASE_MEMORY)} for the program), {_size(available)} are available: "
+            f"reduce grid.{long} (a shorter run) or grid.{'A' if long == 'N' else 'N'} (a "
+            f"coarser grid), or split the run into shorter ones")
+    return estimate
+
+
+def stability_problem(config, scenario):
+    """``(Problem, lagrangian, wave_speeds)`` of the stability analysis of ``config``'s march,
+    or a string saying why it is not analysed (beam rectangle cells)."""
+    from .config import BeamConfig
+    from .stability.problems import Problem
+
+    g, march = config.grid, config.march
+    common = {"direction": march.direction, "dt": g.dt, "ds": g.ds, "N": g.N, "A": g.A,
+              "name": config.name}
+    if isinstance(config, BeamConfig):
+        if config.quadrature != "triangle":
+            return f"the beam's stability is analysed on triangles, not {config.quadrature} cells"
+        from .models.beam import Beam
+
+        beam = scenario.beam
+        plain = Beam(beam.material, beam.section, retraction=beam.retraction)   # no gravity
+        sides = ("natural", "natural")
+        extra = {}
+        if march.direction == "time":
+            sides = tuple("prescribed" if s == "clamped" else "natural"
+                          for s in (config.sides.left or "natural",
+                                    config.sides.right or "natural"))
+            extra = {"strain": tuple(config.initial.strain),
+                     "velocity": tuple(config.initial.velocity)}
+        side = math.sqrt(beam.section.A)
+        problem = Problem(model="beam", sides=sides, section=side, **extra, **common)
+        return problem, plain.lagrangian, beam.wave_speeds
+    keys = ("left", "right") if march.direction == "time" else ("initial", "final")
+    sides = tuple("natural" if getattr(config.sides, k) == "natural" else "prescribed"
+                  for k in keys)
+    problem = Problem(model=config.model, c=config.field.c, sides=sides,
+                      quadrature=config.quadrature, **common)
+    return problem, None, None
+
+
+def check_stability(config, scenario, force: bool = False) -> dict:
+    """The predicted stability of ``config``'s march as the ``stability`` entry of
+    ``summary.json``; a predicted instability raises :class:`InputError` unless ``force``."""
+    from .stability.predict import stability_check
+
+    made = stability_problem(config, scenario)
+    if isinstance(made, str):
+        return {"checked": False, "reason": made}
+    problem, lagrangian, speeds = made
+    reference = "the initial data" if problem.is_lie else "the constant state 0"
+    try:
+        pred = stability_check(problem, lagrangian=lagrangian, wave_speeds=speeds)
+    except ValueError as exc:   # a reference that is not a uniform solution of the scheme
+        if not problem.is_lie:
+            return {"checked": False, "reason": str(exc)}
+        # the beam about the straight unstressed beam at rest, as msvi stability does for
+        # the scenarios (docs/stability.md)
+        problem = problem.replace(strain=(0.0, 0.0, 0.0, 0.0, 0.0, 1.0), velocity=(0.0,) * 6)
+        reference = f"the straight beam at rest ({exc})"
+        try:
+            pred = stability_check(problem, lagrangian=lagrangian, wave_speeds=speeds)
+        except ValueError as again:
+            return {"checked": False, "reason": str(again)}
+    record = {"checked": True, "verdict": pred.verdict,
+              "amplification": _finite_or_str(pred.amplification),
+              "log10_amplification": _finite_or_str(pred.log10_amplification),
+              "threshold": pred.threshold, "per_step_radius": pred.symbol_radius,
+              "courant": pred.courant, "method": pred.method, "reference": reference,
+              "forced": False}
+    if pred.unstable:
+        advice = _stable_step(problem, lagrangian, speeds)
+        message = (f"the march is predicted unstable: a perturbation of its data grows by "
+                   f"G = {_g(pred)} over {pred.steps} {config.march.direction} steps (bound "
+                   f"K = {pred.threshold:g}; per-step spectral radius "
+                   f"{pred.symbol_radius:.6g}, Courant numbers "
+                   + ", ".join(f"{k} {v:.4g}" for k, v in pred.courant.items())
+                   + f"){advice}; `msvi stability predict CONFIG.toml` gives the full "
+                   f"prediction, --force runs it anyway")
+        if not force:
+            raise InputError(message)
+        record.update(forced=True, message=message)
+    return record
+
+
+def _finite_or_str(x: float):
+    return x if math.isfinite(x) else str(x)
+
+
+def _g(pred) -> str:
+    if pred.log10_amplification > 300:
+        return f"10^{pred.log10_amplification:.4g}"
+    return f"{pred.amplification:.4g}"
+
+
+def _stable_step(problem, lagrangian, speeds) -> str:
+    """``"; dt = ... is predicted stable"``: the largest (time stepping) or smallest (space
+    stepping) of a few steps ``dt`` by which the march is predicted stable, or ``""``."""
+    from .stability.predict import stability_check
+
+    time_march = problem.direction == "time"
+    for factor in (0.9, 0.5, 0.25, 0.1) if time_march else (1.1, 2.0, 4.0, 10.0):
+        dt = problem.dt * factor
+        # a shorter (longer) step over the same duration in time, the same N in space
+        n = max(2, math.ceil(problem.N * problem.dt / dt)) if time_march else problem.N
+        if time_march and n > 10**7:
+            break
+        try:
+            trial = stability_check(problem.replace(dt=dt, N=n), lagrangian=lagrangian,
+                                    wave_speeds=speeds)
+        except ValueError:
+            break
+        if not trial.unstable:
+            extra = f" and N = {n} for the same duration" if time_march else ""
+            return f"; grid.dt = {dt:.6g}{extra} is predicted stable"
+    return ""
+
+
+class OutputFolder:
+    """The output folder of a run, checked and locked before the run computes.
+
+    :meth:`open` checks that ``path`` is a folder or can be created, is writable and has at
+    least ``disk`` bytes free, takes the exclusive lock ``path/.msvi.lock``
+    (:func:`fcntl.flock`: released by the system when the process ends, however it ends) and
+    removes the ``.*.tmp`` files that killed writes left (in the folder and in
+    ``paraview/``). Each refusal is an :class:`InputError` naming the path and the reason.
+    """
+
+    def __init__(self, path: str | os.PathLike, disk: int = 0):
+        self.path, self.disk, self._fd = Path(path), int(disk), None
+
+    def _refuse(self, reason: str):
+        raise InputError(f"output folder {self.path}: {reason}")
+
+    def check(self) -> None:
+        """The checks that create nothing: the path, its nearest existing ancestor."""
+        path = self.path
+        if path.exists() and not path.is_dir():
+            self._refuse("exists and is not a folder")
+        ancestor = path
+        while not ancestor.exists():
+            if ancestor.parent == ancestor:
+                break
+            ancestor = ancestor.parent
+        if ancestor.exists() and not ancestor.is_dir():
+            self._refuse(f"{ancestor} is not a folder")
+        target = path if path.exists() else ancestor
+        if not os.access(target, os.W_OK | os.X_OK):
+            self._refuse(f"{target} is not writable")
+        try:
+            stat = os.statvfs(target)
+            free = stat.f_bavail * stat.f_frsize
+        except OSError:
+            free = None
+        if free is not None and free < self.disk:
+            self._refuse(f"needs about {_size(self.disk)} for the outputs, {_size(free)} free "
+                         f"on its file system")
+
+    def open(self) -> OutputFolder:
+        import fcntl
+        import tempfile
+
+        self.check()
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            fd, probe = tempfile.mkstemp(dir=self.path, prefix=".msvi-probe.", suffix=".tmp")
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as exc:
+            self._refuse(f"cannot be created or written: {exc.strerror or exc}")
+        lock = self.path / LOCK
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            self._refuse(f"cannot create the lock {lock}: {exc.strerror or exc}")
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                holder = ""
+                try:
+                    holder = lock.read_text().strip()
+                except OSError:
+                    pass
+                self._refuse(f"another msvi run holds its lock {lock}"
+                             + (f" ({holder})" if holder else "")
+                             + "; wait for it to finish or choose another --out")
+            self._refuse(f"cannot lock {lock}: {exc.strerror or exc}")
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()}\n".encode())
+        self._fd = fd
+        self.remove_stale()
+        return self
+
+    def remove_stale(self) -> list[Path]:
+        """Remove the temporary files of killed writes (this run holds the lock, so no other
+        run is writing them)."""
+        removed = []
+        for folder in (self.path, self.path / "paraview"):
+            if folder.is_dir():
+                for tmp in folder.glob(".*.tmp"):
+                    try:
+                        tmp.unlink()
+                        removed.append(tmp)
+                    except OSError:
+                        pass
+        return removed
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)     # releases the lock; the empty lock file stays
+            self._fd = None
+
+    def __enter__(self) -> OutputFolder:
+        return self.open()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def first_nonfinite(array, axis: int = 0) -> int | None:
+    """The first index along ``axis`` whose slice holds a value that is not finite, or
+    ``None`` where every value is finite."""
+    a = np.asarray(array)
+    if a.size == 0 or np.isfinite(a).all():
+        return None
+    bad = ~np.isfinite(a)
+    other = tuple(i for i in range(a.ndim) if i != axis)
+    return int(np.argmax(bad.any(axis=other)))
