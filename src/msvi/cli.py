@@ -221,7 +221,7 @@ def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
     stability = summary.get("stability", {})
     if stability.get("forced") and not quiet:
         g = stability["amplification"]
-        g = f"{g:.4g}" if isinstance(g, float) else str(g)
+        g = f"{g:.4g}" if isinstance(g, float) else f"10^{stability['log10_amplification']:.4g}"
         log(f"--force: ran a march predicted unstable (G = {g}); recorded in summary.json")
     if not quiet:
         for key, value in summary.items():

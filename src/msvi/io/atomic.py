@@ -3,7 +3,10 @@
 A reader (or a crash) never sees a half-written result: either the old file or the complete
 new one is at ``path``. The temporary file lives in the target's folder (so that
 ``os.replace`` is a rename on one file system), is named ``.<name>.<random>.tmp``, is flushed
-to disk before the rename, and is removed when the writer raises. The new file gets the usual
+to disk (``fsync``) before the rename, the folder is fsynced after it, and the temporary is
+removed when the writer raises. A process killed outright (SIGKILL) can leave a temporary
+behind: ``msvi run`` removes them from its output folder when it next starts there
+(:class:`msvi.safety.OutputFolder`). The new file gets the usual
 permissions ``0o666 & ~umask`` (not the ``0o600`` of :func:`tempfile.mkstemp`).
 """
 
@@ -55,6 +58,21 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    _fsync_folder(path.parent)
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make the rename durable: fsync the folder that holds it (where the system allows)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 @contextlib.contextmanager

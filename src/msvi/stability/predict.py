@@ -289,9 +289,9 @@ def sampled_amplification(M: np.ndarray, n: int):
         if two > 0:
             worst = max(worst, log_scale + math.log10(two))
 
-    def rescale(P, log_scale):
+    def rescale(P, log_scale):   # at 1e50, so that a product of two stays far from overflow
         fro = np.linalg.norm(P)
-        if fro > 1e100:
+        if fro > 1e50:
             return P / fro, log_scale + math.log10(fro)
         return P, log_scale
 
