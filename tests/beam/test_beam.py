@@ -46,6 +46,10 @@ def test_named_sections_take_the_materials_poisson_ratio():
     assert CrossSection.square(0.01, steel).k1 == pytest.approx(10 * 1.3 / (12 + 11 * 0.3))
     assert CrossSection.circle(0.01, rubber).k2 == pytest.approx(6 * 1.45 / (7 + 6 * 0.45))
     assert CrossSection.rectangle(0.02, 0.01, 0.45) == CrossSection.rectangle(0.02, 0.01, rubber)
+    with pytest.raises(TypeError, match="nu must be a number, got nu='0.3'"):
+        Material(E=1.0, nu="0.3", rho=1.0)
+    with pytest.raises(TypeError, match="rho must be a number, got rho='x'"):
+        Material(E=1.0, nu=0.3, rho="x")
     with pytest.raises(TypeError, match="needs the material's Poisson's ratio"):
         CrossSection.square(0.01)
     with pytest.raises(ValueError, match="got nu=0.7"):

@@ -27,6 +27,8 @@ SIZE_RANGE = (1e-70, 1e70)
 
 
 def _positive(value, name: str) -> float:
+    if isinstance(value, (str, bytes, bool)):
+        raise TypeError(f"{name} must be a number, got {name}={value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -54,7 +56,12 @@ class Material:
             raise ValueError("give exactly one of nu (Poisson's ratio) and G (shear modulus), "
                              f"got nu={self.nu!r}, G={self.G!r}")
         if self.nu is not None:
-            nu = float(self.nu)
+            try:
+                if isinstance(self.nu, (str, bytes, bool)):
+                    raise TypeError
+                nu = float(self.nu)
+            except (TypeError, ValueError):
+                raise TypeError(f"nu must be a number, got nu={self.nu!r}") from None
             if not -1.0 < nu <= 0.5:
                 raise ValueError(f"Poisson's ratio must satisfy -1 < nu <= 0.5, got nu={self.nu!r}")
             object.__setattr__(self, "nu", nu)
@@ -149,6 +156,8 @@ def _poisson(nu, shape: str) -> float:
         raise TypeError(f"CrossSection.{shape} needs the material's Poisson's ratio for the "
                         f"Cowper shear factor: pass nu=material.nu (or the material)")
     try:
+        if isinstance(nu, (str, bytes, bool)):
+            raise TypeError
         x = float(nu)
     except (TypeError, ValueError):
         raise TypeError(f"nu must be a number or a Material, got nu={nu!r}") from None
