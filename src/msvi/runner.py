@@ -124,7 +124,8 @@ def _write(out: Path, write):
     except OSError as exc:
         raise OutputError(f"writing the outputs into {out} failed: "
                           f"{exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename
-                                                      else "")) from None
+                                                      else "")
+                          + "; the files there are the complete ones written before") from None
 
 
 def _partial(solution_grid, g, direction: str, method: str, info: dict):
@@ -244,7 +245,8 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
     clock = time.perf_counter()
     method = f"lie {scenario.direction} stepping"
     try:
-        solution = scenario.run(on_chunk=chunks, **options)
+        with np.errstate(all="ignore"):     # what overflows is found and reported below
+            solution = scenario.run(on_chunk=chunks, **options)
     except NewtonError as err:
         summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
                                                  "iterations": err.iterations,
@@ -292,7 +294,8 @@ def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log, 
                      "step" if scenario.direction == "time" else "slice")
     clock = time.perf_counter()
     try:
-        solution = scenario.run(on_chunk=chunks)
+        with np.errstate(all="ignore"):     # what overflows is found and reported below
+            solution = scenario.run(on_chunk=chunks)
     except NewtonError as err:
         summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
                                                  "iterations": err.iterations,

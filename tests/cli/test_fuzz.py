@@ -1,5 +1,6 @@
 """A property of ``msvi run`` over configurations (issue 20): whatever the configuration, the
-command exits 0, 1 or 2, prints no traceback and no internal error, and an exit 0 leaves
+command exits 0, 1 or 2, prints no traceback, no internal error and no NumPy overflow
+warning, and an exit 0 leaves
 finite outputs (strict JSON, finite arrays) whose march was predicted stable or forced.
 
 The configurations are the small ``wave`` and ``free-beam`` scenarios with a few keys
@@ -11,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -132,8 +134,13 @@ def check(data: dict) -> None:
         config = Path(tmp) / "fuzz.toml"
         config.write_text(text)
         out = Path(tmp) / "out"
-        result = CliRunner().invoke(main, ["run", str(config), "--out", str(out), "-q"])
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            result = CliRunner().invoke(main, ["run", str(config), "--out", str(out), "-q"])
         output = result.output
+        numpy_warnings = [str(w.message) for w in caught if "encountered" in str(w.message)]
+        assert not numpy_warnings, (numpy_warnings, text)     # no overflow warning reaches
+                                                              # the user
         assert result.exit_code in (0, 1, 2), (result.exit_code, output, text)
         assert "Traceback" not in output and "internal error" not in output, (output, text)
         assert not isinstance(result.exception, Exception) or isinstance(result.exception,

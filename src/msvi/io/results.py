@@ -429,7 +429,9 @@ def write_netcdf(dataset: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write ``dataset`` to the NetCDF-4 file ``path`` (engine h5netcdf), atomically.
 
     Values are stored as they are (float64 stays float64, no packing), so
-    :func:`read_netcdf` gives back an identical dataset. Returns ``Path(path)``.
+    :func:`read_netcdf` gives back an identical dataset. The file is made in memory and
+    written as bytes, so that a write that fails (disk full) raises a plain ``OSError``.
+    Returns ``Path(path)``.
     """
     if not isinstance(dataset, xr.Dataset):
         raise TypeError(f"write_netcdf needs an xarray.Dataset, got {type(dataset).__name__}")
@@ -437,8 +439,17 @@ def write_netcdf(dataset: xr.Dataset, path: str | os.PathLike) -> Path:
         if isinstance(value, dict):
             raise TypeError(f"attribute {name!r} is a dict, which NetCDF cannot store; "
                             f"serialize it (e.g. json.dumps)")
-    return atomic_write(path, lambda tmp: dataset.to_netcdf(tmp, engine=ENGINE,
-                                                            format="NETCDF4"))
+    # the file is made in memory, then written as bytes: a failing write (a full disk) is
+    # then a plain OSError, not an HDF5 library left in a broken state (which crashed the
+    # interpreter at exit)
+    data = dataset.to_netcdf(engine=ENGINE, format="NETCDF4")
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+
+    return atomic_write(path, write)
 
 
 def read_netcdf(path: str | os.PathLike) -> xr.Dataset:

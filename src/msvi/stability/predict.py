@@ -280,7 +280,10 @@ def sampled_amplification(M: np.ndarray, n: int):
     def note(P, log_scale, k):
         nonlocal best, k_best, worst
         fro = np.linalg.norm(P)
-        if fro == 0 or not np.isfinite(fro):
+        if not np.isfinite(fro):        # beyond float64 even after rescaling: unbounded
+            best, k_best, worst = math.inf, k, math.inf
+            return
+        if fro == 0:
             return
         value = log_scale + math.log10(fro / math.sqrt(size))
         if value > best:
@@ -295,6 +298,8 @@ def sampled_amplification(M: np.ndarray, n: int):
             return P / fro, log_scale + math.log10(fro)
         return P, log_scale
 
+    if not np.isfinite(M).all():
+        return math.inf, 1, math.inf
     P, log_p = np.eye(size), 0.0
     for k in range(1, min(n, 16) + 1):          # the first steps, where transients peak
         P, log_p = rescale(M @ P, log_p)
@@ -342,8 +347,19 @@ def stability_check(problem: Problem, threshold: float = DEFAULT_THRESHOLD, *,
         st = scalar_stencil(lag, problem.dt, problem.ds, problem.state)
     if problem.direction == "space":
         st = st.transposed()
-    rho_sym, theta = symbol_radius(st, np.linspace(0.0, np.pi, 401))
     n = problem.steps
+    if not all(np.isfinite(st.block(o)).all() for o in st.offsets):
+        # steps so far apart that the linearized scheme overflows: nothing it computes holds
+        return Prediction(problem, n, math.inf, 0.0, math.inf, math.inf, 1, math.inf,
+                          {"component": st.names[0], "component_index": 0,
+                           "component_fraction": float("nan"), "wavenumber_index": -1,
+                           "theta": 0.0}, {}, threshold, "symbol")
+    with np.errstate(all="ignore"):
+        return _stability_check(problem, st, n, threshold, wave_speeds)
+
+
+def _stability_check(problem, st, n, threshold, wave_speeds) -> Prediction:
+    rho_sym, theta = symbol_radius(st, np.linspace(0.0, np.pi, 401))
     speeds = problem.wave_speeds() if wave_speeds is None else wave_speeds
     courant = {k: float(v * problem.dt / problem.ds) for k, v in speeds.items()}
     mode = {"component": st.names[0], "component_index": 0, "component_fraction": float("nan"),
