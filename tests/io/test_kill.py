@@ -3,8 +3,9 @@ run: afterwards every file there opens and is either the old run's or the new ru
 next run removes the temporaries of the killed writes (issue 20, docs/safety.md).
 
 The child process is ``msvi.runner.run`` with a hook that kills it at one point of the
-writer: in the middle of the HDF5 writes of ``solution.nc``, before or after the ``fsync`` of
-a temporary, before or after the ``os.replace`` of one output. A handful of points run by
+writer: in the middle of the HDF5 writes that make ``solution.nc`` (in memory, then written
+to its temporary), before or after the ``fsync`` of a temporary, before or after the
+``os.replace`` of one output. A handful of points run by
 default; ``-m slow`` runs every point of each kind."""
 
 from __future__ import annotations
@@ -137,9 +138,12 @@ ALL_POINTS = ([("hdf5", k) for k in (1, 2, 3)] + [("fsync-before", k) for k in r
 def _kill_case(runs, point, count, tmp_path):
     folder = kill_at(runs, point, count, tmp_path)
     versions = check_old_or_new(runs, folder)
-    if point == "hdf5" or (point == "fsync-before" and count == 1):
-        # killed in the write of solution.nc: the old one is intact and a temporary is left
-        assert versions["solution.nc"] == "old"
+    if point == "hdf5":      # killed while the new solution.nc is made (in memory)
+        assert versions == dict.fromkeys(OUTPUTS, "old")
+    if point == "fsync-before" and count == 1:
+        # killed with the new solution.nc written to its temporary, before its fsync: the
+        # old one is intact and the temporary is left for the next run to remove
+        assert versions == dict.fromkeys(OUTPUTS, "old")
         assert list(folder.glob(".solution.nc.*.tmp"))
     if point == "replace-after" and count == 1:
         assert versions["solution.nc"] == "new" and versions["summary.json"] == "old"
