@@ -573,3 +573,33 @@ def test_stability_predict_quick_takes_huge_marches():
     assert result.exit_code == 0, result.output
     assert "sampled prediction" in result.output and "verdict:" in result.output
     assert seconds < REFUSAL_S
+
+
+def test_two_concurrent_runs_into_one_folder_only_one_computes(tmp_path):
+    """A run in another process holds the folder: a second run exits 2 at once naming the
+    lock; the first completes, and every output is the first run's."""
+    import subprocess
+    import sys
+
+    data = wave_spec(N=6000)         # a march of a few seconds
+    first_config = write(tmp_path, {**data, "description": "first"}, "first.toml")
+    second_config = write(tmp_path, {**data, "description": "second"}, "second.toml")
+    out = tmp_path / "out"
+    child = subprocess.Popen([sys.executable, "-c", "from msvi.cli import main; main()", "run",
+                              str(first_config), "--out", str(out), "-q"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lock = out / ".msvi.lock"
+    deadline = time.monotonic() + 120
+    while not (lock.exists() and lock.read_text().startswith("pid")):
+        assert child.poll() is None, child.communicate()
+        assert time.monotonic() < deadline, "the first run took no lock in 120 s"
+        time.sleep(0.02)
+    result, seconds = invoke("run", second_config, "--out", out)
+    still_running = child.poll() is None
+    assert_refused(result, seconds, f"another msvi run holds its lock {lock}",
+                   f"pid {child.pid}")
+    assert child.wait(timeout=300) == 0, child.communicate()
+    assert still_running, "the first run ended before the second was refused: no overlap"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["description"] == "first"
+    assert json.loads(read_netcdf(out / "solution.nc").attrs["config"])["description"] == "first"
