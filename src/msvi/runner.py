@@ -203,9 +203,25 @@ class _Chunks:
         self.bar.close()
 
 
+def _read_resume(path: Path, text: str):
+    """The march state of the checkpoint ``path``, refused (:class:`InputError`) when it is
+    unreadable or was written by another configuration than ``text``."""
+    from .io.checkpoint import read_checkpoint
+
+    try:
+        state, saved = read_checkpoint(path)
+    except ValueError as exc:
+        raise InputError(f"checkpoint {path} unreadable: {exc}; rerun without --resume to "
+                         f"start the run over") from None
+    if saved != text:
+        raise InputError(f"{path} was written by another configuration; remove it or run that "
+                         f"configuration with --resume")
+    return state
+
+
 def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: bool, log,
               extra: dict):
-    from .io.checkpoint import read_checkpoint, write_checkpoint
+    from .io.checkpoint import write_checkpoint
     from .io.paraview import write_paraview
     from .io.results import beam_dataset, write_netcdf
     from .plots import plot_all
@@ -215,14 +231,7 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
     checkpoint_path = out / CHECKPOINT
     options, start_level, files = {}, 1, []
     if resume and time_march and checkpoint_path.exists():
-        try:
-            state, saved = read_checkpoint(checkpoint_path)
-        except ValueError as exc:
-            raise InputError(f"checkpoint {checkpoint_path} unreadable: {exc}; rerun without "
-                             f"--resume to start the run over") from None
-        if saved != text:
-            raise InputError(f"{checkpoint_path} was written by another configuration; remove "
-                             f"it or run that configuration with --resume")
+        state = _read_resume(checkpoint_path, text)
         options["resume"], start_level = state, state.level
         if log:
             log(f"resuming from {checkpoint_path} at level {state.level} of {grid.N}")
@@ -349,6 +358,10 @@ def run(config: BeamConfig | ScalarConfig, out: str | Path, *, resume: bool = Fa
             scenario = build(config)
     except (ValueError, TypeError, FloatingPointError, OverflowError, ZeroDivisionError) as exc:
         raise InputError(str(exc)) from None
+    checkpoint = out / CHECKPOINT
+    if (resume and isinstance(config, BeamConfig) and scenario.direction == "time"
+            and checkpoint.exists()):
+        _read_resume(checkpoint, to_toml(config))   # refused at once, before the checks below
     estimate = check_memory(config)
     extra = {"stability": check_stability(config, scenario, force=force)}
     if extra["stability"].get("forced") and log is not None:
