@@ -199,8 +199,8 @@ def check_stability(config, scenario, force: bool = False) -> dict:
                    f"K = {pred.threshold:g}; per-step spectral radius "
                    f"{pred.symbol_radius:.6g}, Courant numbers "
                    + ", ".join(f"{k} {v:.4g}" for k, v in pred.courant.items())
-                   + f"){advice}; `msvi stability predict CONFIG.toml` gives the full "
-                   f"prediction, --force runs it anyway")
+                   + f"){advice}; `msvi stability predict` on the same scenario or file gives "
+                   f"the full prediction, --force runs it anyway")
         if not force:
             raise InputError(message)
         record.update(forced=True, message=message)
