@@ -47,7 +47,8 @@ def best(fn, repeat):
 
 
 def cantilever(A, N, dt=1e-4, L=0.8):
-    beam = Beam(Material(**RUBBER), CrossSection.square(0.01), gravity=(0.0, 0.0, -9.81))
+    material = Material(**RUBBER)
+    beam = Beam(material, CrossSection.square(0.01, material), gravity=(0.0, 0.0, -9.81))
     grid = Grid(N=N, A=A, dt=dt, ds=L / A)
     g0 = np.einsum("ij,ajk->aik", HORIZONTAL, from_strain(grid, [0, 0, 0, 0, 0, 1.0]))
     return beam, grid, jnp.asarray(g0)

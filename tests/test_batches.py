@@ -39,7 +39,7 @@ def test_vmap_over_initial_data_and_parameters_of_a_scalar_flow():
 
 
 def test_vmap_over_initial_data_of_a_beam_flow():
-    beam = Beam(Material.rubber(), CrossSection.square(0.01), gravity=(0.0, 0.0, -9.81))
+    beam = Beam(Material.rubber(), CrossSection.square(0.01, Material.rubber()), gravity=(0.0, 0.0, -9.81))
     grid = Grid(N=20, A=8, dt=1e-4, ds=0.1)
     rng = np.random.default_rng(9)
     curvatures = 0.1 + 0.4 * rng.random(8)

@@ -75,7 +75,7 @@ def test_scalar_march_compiles_once_for_all_steps_and_parameters(direction):
 
 def beam_problem(material, side, dt, ds, quadrature, direction):
     """The beam (its density built: the constructor's checks trace), grid and first levels."""
-    beam = Beam(material, CrossSection.square(side), gravity=(0.0, 0.0, -9.81),
+    beam = Beam(material, CrossSection.square(side, material), gravity=(0.0, 0.0, -9.81),
                 quadrature=quadrature)
     beam.lagrangian
     grid = Grid(N=8, A=6, dt=dt, ds=ds)

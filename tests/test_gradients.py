@@ -77,7 +77,7 @@ def test_gradient_of_a_scalar_field_march(direction):
 
 
 def beam_setup():
-    section = CrossSection.square(0.01)
+    section = CrossSection.square(0.01, RUBBER)
     grid0 = Grid(N=12, A=6, dt=1e-4, ds=0.05)     # inside the rotary-shear bound 3.6e-4 s
     eta = np.zeros((grid0.A, 6))
     eta[:, 0], eta[:, 5] = 0.3, 1.0
@@ -85,6 +85,7 @@ def beam_setup():
 
 
 GRAVITY = (0.0, 0.0, -9.81)
+RUBBER = Material(E=1e6, nu=0.45, rho=1100.0)
 
 
 def beam_lagrangian(density, section, t):
@@ -94,7 +95,7 @@ def beam_lagrangian(density, section, t):
 
 
 def beam_density(section):
-    return Beam(Material(E=1e6, nu=0.45, rho=1100.0), section, gravity=GRAVITY).lagrangian
+    return Beam(RUBBER, section, gravity=GRAVITY).lagrangian
 
 
 def clamped_objective(lag, grid, g0, t, closed_form):
@@ -128,7 +129,7 @@ def test_gradient_of_a_beam_time_march(closed_form):
 
 @pytest.mark.slow
 def test_gradient_of_a_beam_space_march():
-    section = CrossSection.square(0.01)
+    section = CrossSection.square(0.01, RUBBER)
     grid0 = Grid(N=8, A=6, dt=0.02, ds=0.01)
     tau = Cayley(se3)
     density = beam_density(section)
@@ -155,7 +156,7 @@ def test_gradient_of_a_beam_space_march():
 @pytest.mark.parametrize("quadrature", ["trapezoidal", "midpoint"])
 def test_gradient_of_a_beam_rectangle_time_march(quadrature):
     section, grid0, g0 = beam_setup()
-    density = Beam(Material(E=1e6, nu=0.45, rho=1100.0), section, gravity=GRAVITY,
+    density = Beam(RUBBER, section, gravity=GRAVITY,
                    quadrature=quadrature).lagrangian
 
     def f(t):

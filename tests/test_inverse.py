@@ -30,8 +30,8 @@ def observe(g):
 
 @pytest.fixture(scope="module")
 def experiment():
-    beam = Beam(Material(E=TRUTH["E"], G=TRUTH["G"], rho=1100.0), CrossSection.square(0.01),
-                gravity=(0.0, 0.0, -9.81))
+    rubber = Material(E=TRUTH["E"], G=TRUTH["G"], rho=1100.0)
+    beam = Beam(rubber, CrossSection.square(0.01, rubber), gravity=(0.0, 0.0, -9.81))
     grid = Grid(N=1000, A=20, dt=1e-4, ds=0.04)
     g0 = np.einsum("ij,ajk->aik", HORIZONTAL, from_strain(grid, [0, 0, 0, 0, 0, 1.0]))
     xi = np.zeros((grid.A + 1, 6))
