@@ -597,6 +597,7 @@ def flow(plan: _Plan, g0, g1, left_vals, right_vals):
     N = plan.grid.N
     state, xi0 = _initial_state(plan, g0, g1)
 
+    @jax.checkpoint     # reverse mode recomputes a step instead of storing its intermediates
     def body(state, j):
         new, corrected, ok, rel, _, _, _, xi = _step(plan, state, j, left_vals, right_vals)
         return new, (corrected, new.g_cur, ok, rel, xi)

@@ -663,6 +663,7 @@ def flow(plan: _Plan, g0, g1, left_vals, right_vals):
     differentiable in every input and in the plan's data (:mod:`msvi.flows`)."""
     state = _initial_state(plan, g0, g1)
 
+    @jax.checkpoint     # reverse mode recomputes a step instead of storing its intermediates
     def body(state, j):
         new, ok, rel, *_ = _step(plan, state, j, left_vals, right_vals)
         return new, (new.g, new.xi_prev, jnp.all(ok), jnp.max(rel))

@@ -310,6 +310,7 @@ def flow(plan: _Plan, phi0, phi1, left_vals, right_vals):
     """
     N = plan.grid.N
 
+    @jax.checkpoint     # reverse mode recomputes a step instead of storing its intermediates
     def body(carry, j):
         prev, cur = carry
         v, nxt, ok, rel, _ = _step(plan, prev, cur, j, left_vals, right_vals)
