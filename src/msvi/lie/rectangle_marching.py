@@ -633,24 +633,17 @@ def rectangle_space_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0,
 def rectangle_time_evolution(lagrangian: LieRectangleLagrangian, grid: Grid, *, left="natural",
                              right="natural", rtol: float = 1e-13, max_iter: int = 25):
     """The time march as one JAX function ``(g0, g1) -> (g, xi, ok)`` (no validation, no
-    chunks), for first variations by ``jax.jvp``: Newton's correction is applied at the
-    converged iterate, so forward mode gives the derivative of the implicit solution."""
+    chunks): :func:`flow` with validated side data, for first variations by ``jax.jvp``
+    (the derivative of the implicit solution, see :func:`_banded_solve`)."""
     left, right = as_condition(left, "a=0"), as_condition(right, "a=A")
     plan = _Plan(lagrangian, grid, isinstance(left, Natural), isinstance(right, Natural),
                  float(rtol), int(max_iter))
     lv = jnp.asarray(_side_values(lagrangian, grid, left, "first"))
     rv = jnp.asarray(_side_values(lagrangian, grid, right, "last"))
 
-    def body(state, j):
-        new, ok, *_ = _step(plan, state, j, lv, rv)
-        return new, (new.g, new.xi_prev, jnp.all(ok))
-
     def evolve(g0, g1):
-        state = _initial_state(plan, g0, g1)
-        _, (gs, xis, ok) = jax.lax.scan(body, state, jnp.arange(1, grid.N))
-        g = jnp.concatenate([g0[None], g1[None], gs])
-        xi = jnp.concatenate([state.xi_prev[None], xis])
-        return g, xi, jnp.all(ok)
+        g, xi, ok, _ = flow(plan, g0, g1, lv, rv)
+        return g, xi, ok
 
     return evolve
 
