@@ -83,7 +83,7 @@ def main() -> None:
     print(f"seed-beam-gentle space stepping (N = {gentle.grid.N}, A = {gentle.grid.A}): "
           f"{1e3 * t:7.1f} ms")
 
-    seed = SCENARIOS["seed-beam"]
+    seed = SCENARIOS["seed-beam-literal"]
 
     def run_seed():
         try:
@@ -92,7 +92,7 @@ def main() -> None:
             pass
 
     t = best(run_seed, args.repeat)
-    print(f"seed-beam space stepping up to its failure at a = 2:           {1e3 * t:7.1f} ms")
+    print(f"seed-beam-literal space stepping up to its failure at a = 2:           {1e3 * t:7.1f} ms")
 
     free = SCENARIOS["free-beam"]
     c = free.beam.wave_speeds["axial"]

@@ -78,7 +78,7 @@ def frequencies(out: Path) -> None:
 
 
 def seed(out: Path, deviations=(0.0, 0.01, 0.1, 0.3, 0.5, 1.0)) -> None:
-    grid = SCENARIOS["seed-beam"].grid
+    grid = SCENARIOS["seed-beam-literal"].grid
     steel = Material.steel()
     reached = {}
     print(f"seed grid N = {grid.N}, A = {grid.A}, dt = {grid.dt}, ds = {grid.ds}, steel")

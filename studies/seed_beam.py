@@ -1,7 +1,7 @@
 """What space stepping does with the seed's Sec. 5 data, for several materials and for the
 seed's end motion with its non-rigid part scaled by a deviation factor.
 
-    python studies/seed_beam.py [--deviations 0 0.01 0.1 0.3 1] [--scenarios seed-beam ...]
+    python studies/seed_beam.py [--deviations 0 0.01 0.1 0.3 1] [--scenarios seed-beam-literal ...]
 
 For every run it prints whether the march completed, the node and residual where it failed,
 the largest strains reached (on what was computed), the largest relative rotation between
@@ -46,7 +46,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--deviations", type=float, nargs="+", default=[0.0, 0.01, 0.1, 0.3, 1.0])
     parser.add_argument("--scenarios", nargs="+",
-                        default=["seed-beam", "seed-fig8-L3", "seed-fig8-L6"])
+                        default=["seed-beam-literal", "seed-fig8-L3", "seed-fig8-L6"])
     args = parser.parse_args()
     print(f"{'scenario':14s} {'material':13s} {'dev':>5s} {'result':24s} {'|Ω|max':>8s} "
           f"{'θ deg':>6s} {'|Γ12|':>6s} {'|Γ3-1|':>7s} {'J_N drift':>9s} {'Noether':>8s}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from functools import partial
 from pathlib import Path
 
 import click
@@ -305,6 +306,124 @@ def plot(folder: Path) -> None:
         _fail(f"{path} cannot be drawn: {type(exc).__name__}: {exc}", 2)
     for figure in figures:
         click.echo(str(figure))
+
+
+@main.command()
+@click.argument("target", default="seed-beam", metavar="[SCENARIO | CONFIG.toml]")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default ./msvi-output/NAME-reconstruct).")
+@click.option("--data", "data", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Measurements (CSV or NetCDF of the end and the section at s = ds, "
+                   "docs/config.md) instead of a computed truth.")
+@click.option("--noise-position", type=float, default=None,
+              help="Standard deviation of the noise on the measured positions [m].")
+@click.option("--noise-rotation", type=float, default=None,
+              help="Standard deviation of the noise on the measured rotations [rad].")
+@click.option("--noise-strain", type=float, default=None,
+              help="Standard deviation of the noise on the measured end strain [1/m, 1].")
+@click.option("--seed", type=int, default=None, help="Seed of the noise.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no report.")
+@click.option("-v", "--verbose", is_flag=True, help="Solver details on stderr.")
+@click.option("--force", is_flag=True, help="Run a march that is predicted unstable.")
+@click.option("--debug", is_flag=True, help="Show the traceback of an error.")
+def reconstruct(target: str, out: Path | None, data: Path | None, noise_position, noise_rotation,
+                noise_strain, seed, quiet: bool, verbose: bool, force: bool,
+                debug: bool) -> None:
+    """Reconstruct a beam from the motion and strain of one end (the seed's Sec. 5).
+
+    TARGET is a beam scenario or CONFIG.toml whose march is space stepping from a driven end
+    (initial.kind = "driven-end", default: seed-beam): a truth is computed by time stepping
+    the beam driven at s = 0, its end is measured at the grid's times (with the --noise-*
+    standard deviations), and the beam is reconstructed by space stepping. With --data the
+    measurements are read from a file and there is no truth. Prints the predicted stability
+    and noise amplification first; writes what `msvi run` writes and truth.nc,
+    measurements.csv, reconstruction_error.png. Exit status as `msvi run`.
+    """
+    from .config import BeamConfig, ConfigError, as_dict, parse_config, resolve
+    from .runner import InputError, OutputError, run as run_config
+
+    def log(message: str) -> None:
+        click.echo(f"msvi: {message}", err=True)
+
+    try:
+        config = resolve(target)
+        if not isinstance(config, BeamConfig) or config.march.direction != "space":
+            raise InputError(f"{target}: reconstruct needs a beam configuration marching in "
+                             f"space (march.direction = \"space\")")
+        spec = as_dict(config)
+        spec["name"] = f"{config.name}-reconstruct"
+        if data is not None:
+            spec["initial"] = {"kind": "measured-end", "file": str(data)}
+        noise = {k: v for k, v in (("position", noise_position), ("rotation", noise_rotation),
+                                    ("strain", noise_strain), ("seed", seed)) if v is not None}
+        if noise:
+            if spec["initial"]["kind"] != "driven-end":
+                raise InputError("--noise-* and --seed need a computed truth "
+                                 "(initial.kind = \"driven-end\", not --data)")
+            spec["initial"]["noise"] = {**spec["initial"].get("noise", {}), **noise}
+        if spec["initial"]["kind"] not in ("driven-end", "measured-end"):
+            raise InputError(f"{target}: initial.kind = {spec['initial']['kind']!r}; reconstruct "
+                             f"starts from a driven end (driven-end) or --data")
+        config = parse_config(spec, str(target))
+        out = out or Path("msvi-output") / config.name
+        progress = not quiet and sys.stderr.isatty()
+        sigma = max((noise.get(k, 0.0) for k in ("position", "rotation", "strain")),
+                    default=0.0)
+        result = run_config(config, out, progress=progress, log=log if verbose else None,
+                            force=force,
+                            on_stability=None if quiet else partial(_print_prediction,
+                                                                    sigma=sigma))
+    except OutputError as exc:
+        if debug:
+            raise
+        _fail(str(exc), 1)
+    except (ConfigError, InputError, ValueError, TypeError) as exc:
+        if debug:
+            raise
+        _fail(str(exc), 2)
+    except KeyboardInterrupt:
+        _fail("interrupted", 130)
+    except Exception as exc:  # an internal error: one line, unless --debug
+        if debug:
+            raise
+        _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the "
+              f"traceback)", 1)
+    summary = result.summary
+    if not quiet:
+        truth = summary.get("truth")
+        if truth:
+            click.echo(f"{'truth':28s} {truth['steps']} steps of dt = {truth['dt']:.4g} s "
+                       f"(explicit bound {truth['explicit_bound_dt']:.4g} s), "
+                       f"{truth['wall_time_s']:.1f} s")
+        err = summary.get("reconstruction_error")
+        if err:
+            click.echo(f"{'error at the free end':28s} position {err['free_end_position_m']:.3g} m,"
+                       f" rotation {err['free_end_rotation_rad']:.3g} rad")
+            click.echo(f"{'largest error':28s} position {err['largest_position_m']:.3g} m, "
+                       f"rotation {err['largest_rotation_rad']:.3g} rad")
+        for key in ("status", "steps_computed", "momentum_map_drift", "noether_residual",
+                    "wall_time_s"):
+            if key in summary:
+                value = summary[key]
+                click.echo(f"{key:28s} {value:.6g}" if isinstance(value, float)
+                           else f"{key:28s} {value}")
+        click.echo(f"{'written to':28s} {out}")
+    if result.status != "ok":
+        _fail(f"{config.name}: {summary['failure']['message']}", 1)
+
+
+def _print_prediction(st: dict, sigma: float = 0.0) -> None:
+    """The stability prediction of a space march and the noise amplification it implies,
+    printed before the march."""
+    G = st.get("amplification")
+    if isinstance(G, float):
+        click.echo(f"{'predicted stability':28s} {st.get('verdict')} (growth factor G = "
+                   f"{G:.3g}, threshold {st.get('threshold', 0):.3g})")
+        click.echo(f"{'noise amplification':28s} a measurement error of sigma becomes about "
+                   f"{G:.3g} sigma along the beam"
+                   + (f": {sigma * G:.3g} for sigma = {sigma:.3g}" if sigma else ""))
+    else:
+        click.echo(f"{'predicted stability':28s} {st.get('verdict')}")
 
 
 def _stability_problem(path: str):

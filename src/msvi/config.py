@@ -191,7 +191,48 @@ class ShapeInitial(_Table):
     orientation: Literal["vertical", "horizontal"] = "vertical"
 
 
-BeamInitial = Annotated[Union[SeedEndMotion, ShapeInitial], Field(discriminator="kind")]
+class NoiseTable(_Table):
+    """Gaussian measurement noise (standard deviations): ``position`` [m] on each coordinate of
+    both measured sections, ``rotation`` [rad] on each body-frame rotation angle, ``strain``
+    [1/m, 1] on each component of the end strain; ``seed`` of the generator."""
+
+    position: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    rotation: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    strain: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
+class DrivenEnd(_Table):
+    """Space stepping from what a sensor measures at the end ``s = 0`` of a driven beam
+    (docs/beam.md): a truth is computed by time stepping the beam at rest whose end moves with
+    the body ``twist`` (ω1..3 [1/s], v1..3 [m/s]) times the ``window`` (``sin4``:
+    ``sin⁴(πt/T)``, ``sin2``: ``sin²(πt/T)``, both starting and ending at rest; ``none``:
+    constant), or with the poses of
+    ``motion_file`` (CSV or NetCDF, docs/config.md), free at ``s = L``; the measurements are
+    the end and the section at ``s = Δs`` at the grid's times, with ``noise``. ``truth_refine``:
+    the truth's elements per element of the grid; ``truth_dt`` [s]: its time step (default
+    0.8 of the explicit bound)."""
+
+    kind: Literal["driven-end"]
+    twist: Twist = [0.0, -0.85, 0.0, 0.0, -0.1, 0.0]
+    window: Literal["sin2", "sin4", "none"] = "sin4"
+    motion_file: str | None = None
+    truth_refine: Annotated[int, Field(ge=1, le=64)] = 1
+    truth_dt: Positive | None = None
+    noise: NoiseTable = NoiseTable()
+
+
+class MeasuredEnd(_Table):
+    """Space stepping from measurements read from ``file`` (CSV or NetCDF, docs/config.md):
+    the poses of the end ``s = 0`` and of the section at ``s = Δs`` at the grid's times."""
+
+    kind: Literal["measured-end"]
+    file: str
+
+
+BeamInitial = Annotated[Union[SeedEndMotion, ShapeInitial, DrivenEnd, MeasuredEnd],
+                        Field(discriminator="kind")]
+SPACE_DATA = ("seed-end-motion", "driven-end", "measured-end")
 
 
 class BeamSides(_Table):
@@ -207,9 +248,13 @@ class BeamSides(_Table):
 
 class OutputTable(_Table):
     """``paraview_stride``: every how many levels a ParaView frame is written (0: about 50
-    frames in all)."""
+    frames in all); ``nodes``: the nodes ``a`` whose trajectories are drawn (default four
+    spread to the free end); ``times`` [s]: the times of the snapshots (default evenly
+    spread)."""
 
     paraview_stride: Annotated[int, Field(ge=0)] = 0
+    nodes: Annotated[list[Annotated[int, Field(ge=0)]], Field(max_length=12)] | None = None
+    times: Annotated[list[Finite], Field(max_length=12)] | None = None
 
 
 class BeamConfig(_Table):
@@ -234,10 +279,10 @@ class BeamConfig(_Table):
     @model_validator(mode="after")
     def _consistent(self):
         space = self.march.direction == "space"
-        if space and self.initial.kind != "seed-end-motion":
+        if space and self.initial.kind not in SPACE_DATA:
             raise ValueError("space stepping starts from end data: initial.kind must be "
-                             "seed-end-motion")
-        if not space and self.initial.kind == "seed-end-motion":
+                             "one of " + ", ".join(SPACE_DATA))
+        if not space and self.initial.kind in SPACE_DATA:
             raise ValueError("time stepping starts from a shape: initial.kind must be shape")
         if space and (self.sides.left or self.sides.right):
             raise ValueError("space stepping has sides initial/final, not left/right")
@@ -333,7 +378,8 @@ def _problems(error: ValidationError) -> list[tuple[str, str]]:
             loc = loc[1:]
         # drop the discriminator tags pydantic inserts for tagged unions
         loc = [x for x in loc if x not in ("square", "rectangle", "circle", "explicit",
-                                           "seed-end-motion", "shape", "kink", "pulse")]
+                                           "seed-end-motion", "shape", "driven-end",
+                                           "measured-end", "kink", "pulse")]
         message = item["msg"].removeprefix("Value error, ")
         if item["type"] == "union_tag_invalid":
             ctx = item["ctx"]

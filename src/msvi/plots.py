@@ -400,8 +400,14 @@ def plot_all(dataset, folder: str | os.PathLike) -> list[Path]:
     folder = Path(folder)
     kind = dataset_kind(dataset)
     if kind == BEAM_KIND:
-        return [plot_node_trajectories(dataset, folder / "trajectories.png"),
-                plot_snapshots(dataset, folder / "snapshots.png"),
+        nodes, times = dataset.attrs.get("figure_nodes"), dataset.attrs.get("figure_times")
+        A = dataset.sizes["node"] - 1
+        if nodes is not None:   # the nodes asked for that the run reached
+            nodes = [int(a) for a in np.atleast_1d(nodes) if int(a) <= A] or None
+        if times is not None:
+            times = [float(t) for t in np.atleast_1d(times)]
+        return [plot_node_trajectories(dataset, folder / "trajectories.png", nodes=nodes),
+                plot_snapshots(dataset, folder / "snapshots.png", times=times),
                 plot_space_momentum(dataset, folder / "space_energy_momentum.png"),
                 plot_time_momentum(dataset, folder / "time_energy_momentum.png"),
                 plot_energy_error(dataset, folder / "energy_error.png")]
@@ -409,3 +415,28 @@ def plot_all(dataset, folder: str | os.PathLike) -> list[Path]:
     if "energy" in dataset.variables:
         out.append(plot_energy_error(dataset, folder / "energy_error.png"))
     return out
+
+
+def plot_reconstruction_error(errors: dict, ds: float, times, path) -> Path:
+    """The error of a reconstruction against its truth (:func:`msvi.models.beam.reconstruction.
+    errors`): the largest position [m] and rotation [rad] error over time against arclength,
+    and the error of the free end (the last slice reached) against time."""
+    pos, rot = np.asarray(errors["position"]), np.asarray(errors["rotation"])
+    s = ds * np.arange(pos.shape[1])
+    t = np.asarray(times)[: pos.shape[0]]
+    fig = _figure(9.0, 3.6)
+    axes = fig.subplots(1, 2)
+    tiny = 1e-300
+    for values, label, style in ((pos, "position [m]", "-o"), (rot, "rotation [rad]", "-s")):
+        axes[0].semilogy(s[1:], np.maximum(values.max(axis=0)[1:], tiny), style, ms=3,
+                         label=label)
+        axes[1].semilogy(t, np.maximum(values[:, -1], tiny), style, ms=3, label=label)
+    axes[0].set_xlabel("arclength s [m]")
+    axes[0].set_title("largest error over time, per section", fontsize=9)
+    axes[1].set_xlabel("time t [s]")
+    axes[1].set_title(f"error of the last section reached (s = {s[-1]:.3g} m)", fontsize=9)
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("reconstruction by space stepping against the time-stepping truth", fontsize=9)
+    return _save(fig, path)

@@ -144,17 +144,21 @@ def _beam_figures(beam, solution) -> dict:
     from .grid import RECTANGLE, TRIANGLE
     from .lie import lie_momentum_maps
     from .lie.rectangle import rectangle_momentum_maps
-    from .models.beam import energy_and_scale, momentum_maps, strain_range
+    from .models.beam import energy_and_scale, strain_range
+    from .structure.evolution import space_momenta, time_momenta
     from .structure.momentum import rectangle_sum
 
     grid, g = solution.grid, solution.phi
     xi, eta = solution.info.get("xi"), solution.info.get("eta")
-    JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=xi, eta=eta)
     if beam.quadrature == "triangle":
         cell, maps = TRIANGLE, lie_momentum_maps
     else:   # rectangle cells: the momentum maps of msvi.lie.rectangle, (3.15) on rectangles
         cell, maps = RECTANGLE, rectangle_momentum_maps
-    value, scale = rectangle_sum(maps(beam.lagrangian, grid, g, xi=xi, eta=eta), cell, grid)
+    cells = maps(beam.lagrangian, grid, g, xi=xi, eta=eta)     # once for all three below
+    value, scale = rectangle_sum(cells, cell, grid)
+    _, JL, sl = time_momenta(cells, cell)
+    _, JN, sn = space_momenta(cells, cell)
+    JL, JN, sl, sn = (np.asarray(x) for x in (JL, JN, sl, sn))
     space = solution.method.startswith("lie space")
     J, Js = (JN, sn) if space else (JL, sl)
     # the energy's variation relative to the magnitudes of its terms (the energy itself can
@@ -220,7 +224,7 @@ def _read_resume(path: Path, text: str):
 
 
 def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: bool, log,
-              extra: dict):
+              extra: dict, truth=None):
     from .io.checkpoint import write_checkpoint
     from .io.paraview import write_paraview
     from .io.results import beam_dataset, write_netcdf
@@ -253,14 +257,23 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
         summary["resumed_from_level"] = start_level
     clock = time.perf_counter()
     method = f"lie {scenario.direction} stepping"
+    truth, data = None, None
     try:
+        if scenario.driven is not None:
+            truth, data = _measurements(scenario, summary, out, files, truth, log)
+            options["data"] = (data.g0, data.g1)
+            clock = time.perf_counter()     # the march's time (the truth's is its own)
         with np.errstate(all="ignore"):     # what overflows is found and reported below
             solution = scenario.run(on_chunk=chunks, **options)
     except NewtonError as err:
         summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
                                                  "iterations": err.iterations,
                                                  "message": str(err)})
-        solution = _partial(grid, err.phi, scenario.direction, method, {})
+        if data is None and scenario.driven is not None:   # the truth failed: no march ran
+            summary["failure"]["stage"] = "truth"
+            solution = None
+        else:
+            solution = _partial(grid, err.phi, scenario.direction, method, {})
     finally:
         chunks.close()
     summary["wall_time_s"] = time.perf_counter() - clock
@@ -273,8 +286,15 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
             summary["largest_newton_residual"] = float(solution.residual.max())
         with np.errstate(all="ignore"):
             summary.update(_beam_figures(scenario.beam, solution))
+            if truth is not None:
+                summary["reconstruction_error"] = _errors_summary(solution.phi, truth, grid)
+                _noise_amplification(summary)
             dataset = beam_dataset(scenario.beam, solution, config=as_dict(config))
         dataset.attrs["config_toml"] = text
+        for key in ("nodes", "times"):
+            value = getattr(config.output, key)
+            if value is not None:
+                dataset.attrs[f"figure_{key}"] = np.asarray(value)
     if not _refuse_nonfinite(summary, dataset) and dataset is not None:
         def write_results():
             files.append(write_netcdf(dataset, out / "solution.nc"))
@@ -283,10 +303,117 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
             files.append(write_paraview(dataset, out / "paraview", stride=stride))
 
         _write(out, write_results)
+    if truth is not None:
+        _write(out, lambda: files.extend(_write_truth(out, truth, solution, grid, config)))
     files.append(_write(out, lambda: _write_json(out / "summary.json", summary)))
     if summary["status"] == "ok" and checkpoint_path.exists():
         checkpoint_path.unlink()    # the run is complete: solution.nc holds it all
     return summary, files
+
+
+def _measurements(scenario, summary: dict, out: Path, files: list, truth, log):
+    """The measurements a space march starts from: the end of the ``truth`` (a
+    ``driven-end``; computed by :func:`_truth_beside_stability`, or the
+    :class:`~msvi.NewtonError` of its failure, raised here) with the scenario's noise, or the
+    file of a ``measured-end``. They are written to ``measurements.csv`` (``initial.kind =
+    "measured-end"`` replays the march from them)."""
+    from .io.measurements import write_poses
+
+    if isinstance(truth, NewtonError):
+        raise truth
+    if truth is not None:
+        summary["truth"] = truth.summary()
+        if log:
+            t = summary["truth"]
+            log(f"truth: {t['steps']} steps of dt = {t['dt']:.4g} s (explicit bound "
+                f"{t['explicit_bound_dt']:.4g} s), {t['wall_time_s']:.1f} s")
+    data = scenario.measurements(truth)
+    if data.noise:
+        summary["noise"] = data.noise
+    files.append(_write(out, lambda: write_poses(out / "measurements.csv", data.times,
+                                                 np.stack([data.g0, data.g1], axis=1))))
+    return truth, data
+
+
+class _Refused(Exception):
+    """The stability check refused the run: the truth computed beside it stops."""
+
+
+def _truth_beside_stability(config, scenario, force: bool, progress: bool, log):
+    """``(stability, truth)``: the truth of a driven end (time stepping, the longest part of
+    the run) computed while the stability prediction of the space march is made in a second
+    thread (its compilation takes a core of its own). A refused prediction stops the truth at
+    its next coarse level and raises the refusal (:class:`InputError`); a failed truth is
+    returned as its :class:`~msvi.NewtonError`."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from tqdm import tqdm
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="msvi-stability") as pool:
+        future = pool.submit(check_stability, config, scenario, force=force)
+        bar = tqdm(total=scenario.grid.N, unit="level", disable=not progress, delay=1.0,
+                   dynamic_ncols=True, leave=False, desc="truth")
+
+        def on_level(j: int, n: int) -> None:
+            bar.update(1)
+            if future.done() and future.exception() is not None:
+                raise _Refused
+
+        if log:
+            log("computing the truth by time stepping the driven beam")
+        try:
+            truth = scenario.truth(on_level=on_level)
+        except _Refused:
+            truth = None
+        except NewtonError as err:
+            truth = err
+        finally:
+            bar.close()
+        return future.result(), truth     # raises the refusal
+
+
+def _write_truth(out: Path, truth, solution, grid, config) -> list[Path]:
+    """``truth.nc`` and, where the march computed slices, ``reconstruction_error.png``."""
+    from .io.results import truth_dataset, write_netcdf
+    from .models.beam.reconstruction import errors
+    from .plots import plot_reconstruction_error
+
+    written = [write_netcdf(truth_dataset(truth, config.description), out / "truth.nc")]
+    if solution is not None and solution.phi.shape[1] > 1:
+        e = errors(np.asarray(solution.phi), truth, grid)
+        written.append(plot_reconstruction_error(e, grid.ds, truth.times,
+                                                 out / "reconstruction_error.png"))
+    return written
+
+
+def _noise_amplification(summary: dict) -> None:
+    """The predicted growth of a measurement error (the RMS amplification ``G`` of the space
+    march, docs/stability.md) and, with noise, the free-end error it predicts."""
+    stability = summary.get("stability", {})
+    G = stability.get("amplification")
+    if not isinstance(G, float) or not np.isfinite(G):
+        return
+    entry = {"predicted_factor": G}
+    noise = summary.get("noise")
+    if noise:
+        sigma = max(noise.get("position", 0.0), noise.get("rotation", 0.0),
+                    noise.get("strain", 0.0))
+        entry["predicted_free_end_error"] = sigma * G
+        entry["measured_over_predicted"] = (summary["reconstruction_error"]["free_end_position_m"]
+                                            / (sigma * G) if sigma else None)
+    summary["noise_amplification"] = entry
+
+
+def _errors_summary(g, truth, grid) -> dict:
+    """The reconstruction's error against the truth: per slice and at the free end."""
+    from .models.beam.reconstruction import errors
+
+    e = errors(np.asarray(g), truth, grid)
+    return {"free_end_position_m": e["free_end_position"],
+            "free_end_rotation_rad": e["free_end_rotation"],
+            "largest_position_m": float(e["position_per_slice"].max()),
+            "largest_rotation_rad": float(e["rotation_per_slice"].max()),
+            "slices_compared": e["slices"]}
 
 
 def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log, extra: dict):
@@ -337,7 +464,7 @@ def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log, 
 
 def run(config: BeamConfig | ScalarConfig, out: str | Path, *, resume: bool = False,
         progress: bool = False, log: Callable[[str], None] | None = None,
-        force: bool = False) -> RunResult:
+        force: bool = False, on_stability: Callable[[dict], None] | None = None) -> RunResult:
     """Run ``config`` and write its outputs into ``out``.
 
     Before computing (msvi.safety, docs/safety.md): the memory the run needs, the predicted
@@ -350,7 +477,8 @@ def run(config: BeamConfig | ScalarConfig, out: str | Path, *, resume: bool = Fa
     the residual, after writing what was computed; so is a march that produced values that
     are not finite (``failure.kind = "non-finite"``, the outputs cut before the first bad
     level; no result file is written where the diagnostics themselves overflow). An output
-    that cannot be written raises :class:`OutputError`.
+    that cannot be written raises :class:`OutputError`. ``on_stability(prediction)`` is called
+    with the stability prediction before anything is marched (``msvi reconstruct`` prints it).
     """
     out = Path(out)
     try:
@@ -358,17 +486,32 @@ def run(config: BeamConfig | ScalarConfig, out: str | Path, *, resume: bool = Fa
             scenario = build(config)
     except (ValueError, TypeError, FloatingPointError, OverflowError, ZeroDivisionError) as exc:
         raise InputError(str(exc)) from None
+    driven = getattr(scenario, "driven", None)
+    if driven is not None and driven.motion is None:    # a measurement file: read it now
+        try:
+            scenario.measurements()
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
     checkpoint = out / CHECKPOINT
     if (resume and isinstance(config, BeamConfig) and scenario.direction == "time"
             and checkpoint.exists()):
         _read_resume(checkpoint, to_toml(config))   # refused at once, before the checks below
     estimate = check_memory(config)
-    extra = {"stability": check_stability(config, scenario, force=force)}
+    truth = None
+    if driven is not None and driven.motion is not None:
+        OutputFolder(out, disk=estimate["disk"]).check()    # refused before any computing
+        stability, truth = _truth_beside_stability(config, scenario, force, progress, log)
+    else:
+        stability = check_stability(config, scenario, force=force)
+    extra = {"stability": stability}
     if extra["stability"].get("forced") and log is not None:
         log(f"--force: {extra['stability']['message']}")
+    if on_stability is not None:
+        on_stability(extra["stability"])
     with OutputFolder(out, disk=estimate["disk"]):
         if isinstance(config, BeamConfig):
-            summary, files = _run_beam(config, scenario, out, resume, progress, log, extra)
+            summary, files = _run_beam(config, scenario, out, resume, progress, log, extra,
+                                       truth)
         else:
             summary, files = _run_scalar(config, scenario, out, progress, log, extra)
     return RunResult(summary["status"], summary, files)

@@ -74,16 +74,17 @@ def test_run_wave_scenario_writes_outputs(runner, tmp_path):
     assert not list((tmp_path / "w").glob(".*tmp"))
 
 
-def test_run_seed_beam_writes_what_it_computed_and_exits_1(runner, tmp_path):
-    """The default scenario is the seed's beam example; its data stop the march at a = 2
-    (docs/beam.md): the outputs up to the failure are written and the exit status is 1."""
+def test_run_seed_beam_literal_writes_what_it_computed_and_exits_1(runner, tmp_path):
+    """The seed's literal end data stop the march at (j, a) = (34, 2) (docs/beam.md): the
+    outputs up to the failure are written and the exit status is 1."""
     out = tmp_path / "seed"
-    result = runner.invoke(main, ["run", "--out", str(out)])
+    result = runner.invoke(main, ["run", "seed-beam-literal", "--out", str(out)])
     assert result.exit_code == 1
+    assert "(34, 2)" in result.output
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["scenario"] == "seed-beam" and summary["status"] == "failed"
+    assert summary["scenario"] == "seed-beam-literal" and summary["status"] == "failed"
     j, a = summary["failure"]["node"]
-    assert a == 2 and summary["failure"]["residual"] > 1e-12
+    assert (j, a) == (34, 2) and summary["failure"]["residual"] > 0.5
     assert summary["momentum_map_drift"] <= 1e-12 and summary["noether_residual"] <= 1e-10
     from msvi.io.results import read_netcdf
 

@@ -50,6 +50,11 @@ def test_a_builtin_config_builds_the_registered_scenario():
         assert built.grid == registered.grid and built.direction == registered.direction
         assert built.beam.material == registered.beam.material
         assert built.beam.section == registered.beam.section
+        if registered.driven is not None:   # data measured on a driven truth: the same motion
+            assert built.driven.motion == registered.driven.motion
+            assert (built.driven.refine, built.driven.dt, built.driven.noise) == (
+                registered.driven.refine, registered.driven.dt, registered.driven.noise)
+            continue
         small = registered.grid if registered.grid.N <= 60 else None
         if small is not None:
             for x, y in zip(built.data(small), registered.data(small), strict=True):

@@ -159,7 +159,7 @@ def test_seed_space_stepping_with_rectangles():
 
     failures = {}
     for q in ("triangle", "trapezoidal", "midpoint"):
-        spec = copy.deepcopy(SPECS["seed-beam"])
+        spec = copy.deepcopy(SPECS["seed-beam-literal"])
         spec["quadrature"] = q
         with pytest.raises(NewtonError) as info:
             build(spec).run()
@@ -168,7 +168,7 @@ def test_seed_space_stepping_with_rectangles():
     # the midpoint rule's first slice diverges (residual near 1): the row named, that of the
     # largest residual of the diverged iterate, moves with the rounding
     assert failures["midpoint"].node[1] == 1 and failures["midpoint"].residual > 0.5
-    spec = copy.deepcopy(SPECS["seed-beam"])
+    spec = copy.deepcopy(SPECS["seed-beam-literal"])
     spec["quadrature"] = "trapezoidal"
     spec["initial"]["deviation"] = 0.3
     scenario = build(spec)

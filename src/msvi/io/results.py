@@ -464,3 +464,23 @@ def read_netcdf(path: str | os.PathLike) -> xr.Dataset:
     with xr.open_dataset(path, engine=ENGINE, decode_times=False,
                          decode_timedelta=False) as ds:
         return ds.load()
+
+
+def truth_dataset(truth, description: str = "") -> xr.Dataset:
+    """The driven truth of a reconstruction (:class:`msvi.models.beam.reconstruction.Truth`)
+    at the coarse times: ``position`` (time, node, component) [m] and ``rotation`` (time,
+    node, component, frame), the layout :func:`msvi.io.measurements.read_poses` reads (so a
+    ``truth.nc`` is a measurement file of its own end). ``msvi_kind = "beam truth"``."""
+    g = np.asarray(truth.g)
+    s = truth.ds * np.arange(g.shape[1])
+    ds = xr.Dataset(
+        {"position": (("time", "node", "component"), g[..., :3, 3], {"units": "m"}),
+         "rotation": (("time", "node", "component", "frame"), g[..., :3, :3], {"units": "1"})},
+        coords={"time": ("time", np.asarray(truth.times), {"units": "s"}),
+                "node": np.arange(g.shape[1]),
+                "arclength": ("node", s, {"units": "m"}),
+                "component": ["x", "y", "z"], "frame": ["d1", "d2", "d3"]})
+    ds.attrs.update(msvi_kind="beam truth", description=description,
+                    truth_dt=float(truth.dt), truth_steps=int(truth.steps),
+                    truth_ds=float(truth.ds))
+    return ds

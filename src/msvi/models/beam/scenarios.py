@@ -24,8 +24,10 @@ from ...grid import Grid
 from ...lie import Cayley, Exponential, lie_space_stepping, lie_time_stepping, se3
 from ...solvers.solution import Solution
 from .density import QUADRATURES, Beam
+from .end_motion import EndMotion, PoseTable, WindowedTwist
+from .reconstruction import Measurements, Truth, add_noise, driven_truth, measure
 from .section import CrossSection, Material
-from .seed import seed_end_motion
+from .seed import XI_0, seed_end_motion
 from .shapes import advance, from_strain
 
 __all__ = ["BeamScenario", "SCENARIOS", "SPECS", "build", "scenario"]
@@ -56,14 +58,82 @@ class BeamScenario:
     sides: tuple = ("natural", "natural")
     options: dict = dataclasses.field(default_factory=dict)
     spec: dict | None = None
+    driven: DrivenEnd | None = None
 
-    def run(self, **options) -> Solution:
-        first, second = self.data(self.grid)
+    def truth(self, on_level=None) -> Truth:
+        """The driven truth of a ``driven-end`` scenario (:func:`driven_truth`)."""
+        if self.driven is None or self.driven.motion is None:
+            raise ValueError(f"scenario {self.name!r} has no driven truth (initial.kind is not "
+                             f"driven-end)")
+        d = self.driven
+        return driven_truth(self.beam, self.grid, d.motion, refine=d.refine, dt=d.dt,
+                            on_level=on_level)
+
+    def measurements(self, truth: Truth | None = None) -> Measurements:
+        """What the space march starts from: the truth's end measured with the scenario's
+        noise, or the file of a ``measured-end`` scenario (its times checked against the
+        grid's)."""
+        d = self.driven
+        if d is None:
+            raise ValueError(f"scenario {self.name!r} does not start from measurements")
+        if d.motion is None:
+            return measurements_from_file(d.file, self.grid)
+        data = measure(self.truth() if truth is None else truth, self.grid)
+        if any(d.noise.get(k, 0.0) for k in ("position", "rotation", "strain")):
+            data = add_noise(data, self.grid.ds, retraction=self.beam.retraction, **d.noise)
+        return data
+
+    def run(self, data: tuple | None = None, **options) -> Solution:
+        """The march from the scenario's data, or from ``data = (first, second)``; a scenario
+        of measurements (``driven-end``, ``measured-end``) starts from
+        :meth:`measurements` (for ``driven-end``, its truth is computed first)."""
+        if data is None and self.driven is not None:
+            measured = self.measurements()
+            data = (measured.g0, measured.g1)
+        first, second = self.data(self.grid) if data is None else data
         march = lie_space_stepping if self.direction == "space" else lie_time_stepping
         keys = ("initial", "final") if self.direction == "space" else ("left", "right")
         sides = {k: (v(first, second) if callable(v) else v) for k, v in zip(keys, self.sides)}
         return march(self.beam.lagrangian, self.grid, first, second, **sides,
                      **{**self.options, **options})
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class DrivenEnd:
+    """The data of a space march measured at the end of a beam: a driven truth (``motion``,
+    the truth's ``refine`` and ``dt``, the measurement ``noise``) or, with ``motion = None``,
+    the measurement ``file``."""
+
+    motion: EndMotion | None
+    refine: int = 1
+    dt: float | None = None
+    noise: dict = dataclasses.field(default_factory=dict)
+    file: str | None = None
+
+
+def measurements_from_file(path: str, grid: Grid) -> Measurements:
+    """The end and the section at ``s = Δs`` read from ``path`` (:mod:`msvi.io.measurements`),
+    at exactly the grid's times ``t0 + jΔt`` (to ``1e-9 Δt``)."""
+    from ...io.measurements import MeasurementError, read_poses
+
+    t, g = read_poses(path, (0, 1))
+    expected = grid.t0 + grid.dt * np.arange(grid.N + 1)
+    if t.size != expected.size:
+        raise MeasurementError(f"{path}: {t.size} rows of times; the grid (N = {grid.N}) needs "
+                               f"N + 1 = {expected.size}, t = {grid.t0:g} .. {expected[-1]:g} s")
+    off = np.abs(t - expected) > 1e-9 * grid.dt
+    if off.any():
+        k = int(np.flatnonzero(off)[0])
+        raise MeasurementError(f"{path}: row {k + 1}, column t: t = {float(t[k])!r} but the grid's "
+                               f"time t_{k} = t0 + {k} dt = {float(expected[k])!r}")
+    return Measurements(t, g[:, 0], g[:, 1])
+
+
+def _motion_from_file(path: str) -> EndMotion:
+    from ...io.measurements import read_poses
+
+    t, g = read_poses(path, (0,))
+    return PoseTable(t, g[:, 0])
 
 
 def _material(spec: dict) -> Material:
@@ -117,7 +187,27 @@ def _initial(spec: dict, retraction) -> Callable[[Grid], tuple]:
             return g0, advance(g0, velocity, grid.dt, retraction=retraction)
 
         return data
-    raise ValueError(f"initial.kind must be seed-end-motion or shape, got {kind!r}")
+    if kind in ("driven-end", "measured-end"):
+        return None     # the scenario's measurements (BeamScenario.measurements)
+    raise ValueError(f"initial.kind must be seed-end-motion, shape, driven-end or "
+                     f"measured-end, got {kind!r}")
+
+
+def _driven(spec: dict, grid: Grid) -> DrivenEnd | None:
+    kind = spec["kind"]
+    if kind == "measured-end":
+        return DrivenEnd(None, file=str(spec["file"]))
+    if kind != "driven-end":
+        return None
+    if spec.get("motion_file"):
+        motion = _motion_from_file(spec["motion_file"])
+    else:
+        motion = WindowedTwist(tuple(spec.get("twist", XI_0)), grid.t0 + grid.N * grid.dt,
+                               spec.get("window", "sin4"))
+    noise = dict(spec.get("noise", {}))
+    return DrivenEnd(motion, int(spec.get("truth_refine", 1)), spec.get("truth_dt"),
+                     {k: noise[k] for k in ("position", "rotation", "strain", "seed")
+                      if k in noise})
 
 
 #: Beams built so far, by their constants (see :func:`_beam`); the oldest are dropped first.
@@ -195,19 +285,29 @@ def build(spec: dict) -> BeamScenario:
         left, right = sides.get("left", "natural"), sides.get("right", "natural")
         sides_t = (_side("clamped-first" if left == "clamped" else left),
                    _side("clamped-last" if right == "clamped" else right))
+    driven = _driven(spec["initial"], grid) if direction == "space" else None
     return BeamScenario(spec["name"], spec.get("description", ""), beam, grid, direction,
-                        _initial(spec["initial"], retraction), sides_t, march, spec)
+                        _initial(spec["initial"], retraction), sides_t, march, spec, driven)
 
 
-def _seed_spec(name, description, N, A, dt, ds, deviation=1.0) -> dict:
-    return {"name": name, "description": description, "model": "beam",
+def _seed_spec(name, description, N, A, dt, ds, deviation=1.0, driven=False,
+               nodes=None, times=None) -> dict:
+    initial = ({"kind": "driven-end", "twist": [float(x) for x in XI_0], "window": "sin4"}
+               if driven else {"kind": "seed-end-motion", "deviation": deviation})
+    spec = {"name": name, "description": description, "model": "beam",
             "material": {"preset": "steel"}, "section": {"shape": "square", "side": 0.01},
             "gravity": [0.0, 0.0, 0.0], "retraction": "cayley",
             "grid": {"N": N, "A": A, "dt": dt, "ds": ds},
-            "march": {"direction": "space"},
-            "initial": {"kind": "seed-end-motion", "deviation": deviation},
+            "march": {"direction": "space"}, "initial": initial,
             "sides": {"initial": "natural", "final": "natural"}}
+    if nodes is not None or times is not None:
+        spec["output"] = {k: v for k, v in (("nodes", nodes), ("times", times)) if v is not None}
+    return spec
 
+
+#: the seed's Figs. 4 and 6: the nodes s = 13, 23, 31, 40 Δs and the snapshot times [s]
+SEED_NODES = [13, 23, 31, 40]
+SEED_TIMES = [0.1, 0.6, 1.25, 1.4, 1.45, 1.95]
 
 def _rubber_spec(name, description, N, A, dt, ds, initial, sides, gravity) -> dict:
     return {"name": name, "description": description, "model": "beam",
@@ -218,15 +318,23 @@ def _rubber_spec(name, description, N, A, dt, ds, initial, sides, gravity) -> di
 
 
 SPECS: dict[str, dict] = {s["name"]: s for s in [
-    _seed_spec("seed-beam", "Sec. 5: L = 0.8 m, 1 cm square, T = 2 s, ds = 0.02, dt = 0.04, "
-               "space stepping from the seed's end motion and strain", 50, 40, 0.04, 0.02),
-    _seed_spec("seed-beam-long", "as seed-beam with t^N = 150 dt (Fig. 5)", 150, 40, 0.04, 0.02),
-    _seed_spec("seed-fig8-L3", "Fig. 8 left: ds = 0.01, dt = 0.1105, L = 3 m", 18, 300, 0.1105,
-               0.01),
-    _seed_spec("seed-fig8-L6", "Fig. 8 right: ds = 0.02, dt = 0.2291047, L = 6 m", 9, 300,
-               0.2291047, 0.02),
-    _seed_spec("seed-beam-gentle", "seed-beam with 1% of the non-rigid part of the end motion: "
-               "a setting that completes", 50, 40, 0.04, 0.02, deviation=0.01),
+    _seed_spec("seed-beam", "Sec. 5, end to end: steel, L = 0.8 m, 1 cm square, T = 2 s, "
+               "ds = 0.02, dt = 0.04; the end s = 0 driven with the seed's twist xi_0 times "
+               "sin^4(pi t/T) (at rest at t = 0, T, as the zero-momentum conditions ask), a "
+               "time-stepping truth, then space stepping from the measured motion and strain of "
+               "the end", 50, 40, 0.04, 0.02, driven=True, nodes=SEED_NODES, times=SEED_TIMES),
+    _seed_spec("seed-beam-long", "as seed-beam over t^N = 150 dt = 6 s (Fig. 5)", 150, 40,
+               0.04, 0.02, driven=True, nodes=[40]),
+    _seed_spec("seed-fig8-L3", "Fig. 8 left: ds = 0.01, dt = 0.1105, L = 3 m, driven as "
+               "seed-beam", 18, 300, 0.1105, 0.01, driven=True),
+    _seed_spec("seed-fig8-L6", "Fig. 8 right: ds = 0.02, dt = 0.2291047, L = 6 m, driven as "
+               "seed-beam", 9, 300, 0.2291047, 0.02, driven=True),
+    _seed_spec("seed-beam-literal", "Sec. 5 with the seed's end data exactly as stated "
+               "(constant twists xi_0, xi_1; an end shear of about 1.4 by t = 1.36 s): fails at "
+               "(j, a) = (34, 2), docs/beam.md", 50, 40, 0.04, 0.02, nodes=SEED_NODES,
+               times=SEED_TIMES),
+    _seed_spec("seed-beam-gentle", "seed-beam-literal with 1% of the non-rigid part of the end "
+               "motion: a setting that completes", 50, 40, 0.04, 0.02, deviation=0.01),
     _rubber_spec("free-beam", "rubber beam, free ends, no gravity, released bent and twisted "
                  "with a spin; dt = 1e-4, 2000 steps", 2000, 40, 1e-4, 0.02,
                  {"kind": "shape", "strain": [2.0, 0.0, 1.0, 0.0, 0.0, 1.0],
