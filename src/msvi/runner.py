@@ -257,7 +257,7 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
         summary["resumed_from_level"] = start_level
     clock = time.perf_counter()
     method = f"lie {scenario.direction} stepping"
-    truth, data = None, None
+    data = None
     try:
         if scenario.driven is not None:
             truth, data = _measurements(scenario, summary, out, files, truth, log)

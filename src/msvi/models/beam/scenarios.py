@@ -204,10 +204,10 @@ def _driven(spec: dict, grid: Grid) -> DrivenEnd | None:
     else:
         motion = WindowedTwist(tuple(spec.get("twist", XI_0)), grid.t0 + grid.N * grid.dt,
                                spec.get("window", "sin4"))
-    noise = dict(spec.get("noise", {}))
+    noise = {"position": 0.0, "rotation": 0.0, "strain": 0.0, "seed": 0,
+             **spec.get("noise", {})}         # the defaults of the configuration's noise table
     return DrivenEnd(motion, int(spec.get("truth_refine", 1)), spec.get("truth_dt"),
-                     {k: noise[k] for k in ("position", "rotation", "strain", "seed")
-                      if k in noise})
+                     {k: noise[k] for k in ("position", "rotation", "strain", "seed")})
 
 
 #: Beams built so far, by their constants (see :func:`_beam`); the oldest are dropped first.
