@@ -37,6 +37,7 @@ from .lie import rectangle_marching
 from .lie.lagrangian import LieLagrangian
 from .lie.rectangle import LieRectangleLagrangian
 from .solvers import marching
+from .solvers._validate import check_grid, check_real, check_tolerances
 from .solvers.boundary import Natural, Prescribed, as_condition
 
 __all__ = ["Evolution", "space_flow", "time_flow"]
@@ -116,6 +117,17 @@ def _lie_flow(lag, grid: Grid, first, second, low, high, rtol, max_iter, closed_
     return Evolution(g, rates, ok, rel)
 
 
+def _check(lagrangian, grid, first, second, rtol, max_iter) -> None:
+    """The concrete arguments of a flow (a traced level passes, its dtype checked)."""
+    if not isinstance(lagrangian, (DiscreteLagrangian, LieLagrangian, LieRectangleLagrangian)):
+        raise TypeError(f"a flow takes a DiscreteLagrangian, LieLagrangian or "
+                        f"LieRectangleLagrangian, got {type(lagrangian).__name__}")
+    check_grid(grid)
+    check_tolerances(rtol, max_iter)
+    check_real(first, "first")
+    check_real(second, "second")
+
+
 def _flow(lagrangian, grid, first, second, low, high, rtol, max_iter, closed_form):
     if isinstance(lagrangian, DiscreteLagrangian):
         if closed_form:
@@ -136,6 +148,7 @@ def time_flow(lagrangian, grid: Grid, first, second, *, left="natural", right="n
     or prescribed values at ``a = 0, A`` (a constant, an array ``(N+1, ...)`` over ``j``, or a
     function of ``t`` for a concrete grid). ``closed_form``: the density's closed-form step
     (the beam with the Cayley map)."""
+    _check(lagrangian, grid, first, second, rtol, max_iter)
     return _flow(lagrangian, grid, first, second, as_condition(left, "a=0"),
                  as_condition(right, "a=A"), rtol, max_iter, closed_form)
 
@@ -146,6 +159,7 @@ def space_flow(lagrangian, grid: Grid, first, second, *, initial="natural", fina
     ``(N+1, n, n)``): the time flow of the transposed problem, returned in the grid's
     ``[j, a]`` order (``rates``: the strains ``η``). ``initial``, ``final``: the sides
     ``j = 0, N``, natural (zero momentum) or prescribed over ``a``."""
+    _check(lagrangian, grid, first, second, rtol, max_iter)
     out = _flow(lagrangian.transposed(), grid.transposed(), first, second,
                 as_condition(initial, "j=0"), as_condition(final, "j=N"), rtol, max_iter,
                 False)

@@ -55,13 +55,21 @@ def _traced(value: object) -> bool:
     return isinstance(value, jax.core.Tracer)
 
 
+def _real(value: object, name: str) -> float:
+    """A concrete real number: strings, bools and complex numbers are refused, not
+    converted."""
+    if isinstance(value, (str, bytes, bool, complex, np.bool_)) or np.iscomplexobj(value):
+        raise TypeError(f"{name} must be a real number, got {name}={value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number, got {name}={value!r}") from None
+
+
 def _positive_step(value: object, name: str) -> float:
     if _traced(value):      # a step being differentiated: checked where it is concrete
         return value  # type: ignore[return-value]
-    try:
-        step = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {value!r}") from None
+    step = _real(value, name)
     if not math.isfinite(step) or step <= 0.0:
         raise ValueError(f"{name} must be a positive finite step, got {name}={value!r}")
     return step
@@ -108,10 +116,18 @@ class Grid:
         for name in ("t0", "s0"):
             if _traced(getattr(self, name)):
                 continue
-            value = float(getattr(self, name))
+            value = _real(getattr(self, name), name)
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite, got {name}={value!r}")
             object.__setattr__(self, name, value)
+        for origin, step, count, coord in (("t0", "dt", "N", "times"),
+                                           ("s0", "ds", "A", "positions")):
+            x0, h, n = getattr(self, origin), getattr(self, step), getattr(self, count)
+            if _traced(x0) or _traced(h):
+                continue
+            if not math.isfinite(abs(x0) + n * h):
+                raise ValueError(f"the {coord} {origin} + {count} {step} overflow: {origin}="
+                                 f"{x0!r}, {count}={n}, {step}={h!r}")
 
     @property
     def T(self) -> float:
@@ -152,6 +168,9 @@ class Grid:
 
     def check_field(self, phi: object, fiber_shape: tuple[int, ...], name: str = "phi") -> np.ndarray:
         """Validate a discrete field: shape ``(N+1, A+1, *fiber_shape)`` and finite values."""
+        if isinstance(phi, (str, bytes)) or np.iscomplexobj(phi):
+            raise TypeError(f"{name} must be an array of real numbers, got "
+                            f"{'a complex array' if np.iscomplexobj(phi) else repr(phi)}")
         arr = np.asarray(phi)
         expected = (*self.shape, *fiber_shape)
         if arr.shape != expected:

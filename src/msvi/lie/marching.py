@@ -40,6 +40,7 @@ import numpy as np
 from ..errors import NewtonError, march_failure
 from ..grid import Grid
 from ..pytree import register
+from ..solvers._validate import check_group_march
 from ..solvers.boundary import Natural, as_condition
 from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
@@ -529,6 +530,10 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     conserved to a few ε per step, not quite as tightly as by the generic solve (see
     docs/performance.md). Default: the generic solve with automatic differentiation.
     """
+    from .rectangle import LieRectangleLagrangian
+    g0, g1 = check_group_march(lagrangian, (LieLagrangian, LieRectangleLagrangian), grid, g0,
+                               g1, rtol=rtol, max_iter=max_iter, chunk=chunk,
+                               on_chunk=on_chunk, resume=resume, states=(MarchState,))
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
                          f"closed_form_step (the beam's triangle and trapezoidal cells with the "
@@ -571,6 +576,10 @@ def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial
     ``chunk`` of slices with the :class:`MarchState` of the transposed march (its ``level``
     is the slice ``a`` reached). Rectangle densities go to
     :func:`msvi.lie.rectangle_marching.rectangle_space_stepping`."""
+    from .rectangle import LieRectangleLagrangian
+    g0, g1 = check_group_march(lagrangian, (LieLagrangian, LieRectangleLagrangian), grid, g0,
+                               g1, rtol=rtol, max_iter=max_iter, chunk=chunk,
+                               on_chunk=on_chunk)
     if _is_rectangle(lagrangian):
         from .rectangle_marching import rectangle_space_stepping
         return rectangle_space_stepping(lagrangian, grid, g0, g1, initial=initial, final=final,

@@ -64,6 +64,7 @@ from ..solvers.banded import (
     chord_banded,
     chord_jacobian_shape,
 )
+from ..solvers._validate import check_group_march
 from ..solvers.boundary import Natural, as_condition
 from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
@@ -594,6 +595,9 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
     solve written out (the beam's trapezoidal cells with the Cayley map:
     :class:`~msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`); the levels agree
     with the generic solve to its tolerance. A ``ValueError`` for a density without one."""
+    g0, g1 = check_group_march(lagrangian, (LieRectangleLagrangian,), grid, g0, g1, rtol=rtol,
+                               max_iter=max_iter, chunk=chunk, on_chunk=on_chunk,
+                               resume=resume, states=(RectangleMarchState,))
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
                          f"closed_form_step (the beam's trapezoidal rectangles with the Cayley "
@@ -616,6 +620,9 @@ def rectangle_space_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0,
     space edge. ``on_chunk``, ``resume``: as for :func:`rectangle_time_stepping`, with the
     :class:`RectangleMarchState` of the transposed march (``direction = "space"``, ``level``
     the slice reached)."""
+    g0, g1 = check_group_march(lagrangian, (LieRectangleLagrangian,), grid, g0, g1, rtol=rtol,
+                               max_iter=max_iter, chunk=chunk, on_chunk=on_chunk,
+                               resume=resume, states=(RectangleMarchState,))
     try:
         g, res, its, eta = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
                                   as_condition(initial, "j=0"), as_condition(final, "j=N"),
@@ -635,6 +642,8 @@ def rectangle_time_evolution(lagrangian: LieRectangleLagrangian, grid: Grid, *, 
     """The time march as one JAX function ``(g0, g1) -> (g, xi, ok)`` (no validation, no
     chunks): :func:`flow` with validated side data, for first variations by ``jax.jvp``
     (the derivative of the implicit solution, see :func:`_banded_solve`)."""
+    check_group_march(lagrangian, (LieRectangleLagrangian,), grid, (), (), rtol=rtol,
+                      max_iter=max_iter)
     left, right = as_condition(left, "a=0"), as_condition(right, "a=A")
     plan = _Plan(lagrangian, grid, isinstance(left, Natural), isinstance(right, Natural),
                  float(rtol), int(max_iter))

@@ -7,7 +7,7 @@ import numpy as np
 from ..errors import NewtonError
 from ..grid import Grid
 from ..lagrangian import DiscreteLagrangian
-from ._validate import check_problem, check_slice, check_tolerances
+from ._validate import check_march_options, check_problem, check_slice
 from .boundary import as_condition
 from .marching import march
 from .solution import Solution
@@ -44,7 +44,8 @@ def space_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
         NewtonError: names the node ``(j, a)`` and keeps the slices ``phi[:, :a+1]``.
     """
     check_problem(lagrangian, grid)
-    check_tolerances(rtol, max_iter)
+    check_march_options(rtol=rtol, max_iter=max_iter, chunk=chunk,
+                        on_chunk=on_chunk)
     F, m = lagrangian.fiber_shape, lagrangian.fiber_size
     shape = (grid.N + 1, *F)
     phi0 = check_slice(phi0, shape, "phi0").reshape(grid.N + 1, m)

@@ -29,6 +29,7 @@ import numpy as np
 from ...lie import Cayley, Retraction, se3
 from ...lie.lagrangian import LieLagrangian
 from ...lie.rectangle import LieRectangleLagrangian
+from ...solvers._validate import check_instance, real_vector
 from .cayley_step import CayleyBeamStep
 from .params import BeamParams, section_params
 from .section import CrossSection, Material
@@ -72,10 +73,10 @@ class Beam:
         if self.quadrature not in QUADRATURES:
             raise ValueError(f"quadrature must be one of {QUADRATURES}, got "
                              f"{self.quadrature!r}")
-        grav = tuple(float(x) for x in self.gravity)
-        if len(grav) != 3 or not all(np.isfinite(grav)):
-            raise ValueError(f"gravity must be three finite numbers, got {self.gravity!r}")
-        object.__setattr__(self, "gravity", grav)
+        check_instance(self.material, (Material,), "material")
+        check_instance(self.section, (CrossSection,), "section")
+        check_instance(self.retraction, (Retraction,), "retraction")
+        object.__setattr__(self, "gravity", real_vector(self.gravity, 3, "gravity"))
         if self.retraction.dim != 6:
             raise ValueError(f"the beam lives on SE(3); got the retraction {self.retraction!r}")
 
