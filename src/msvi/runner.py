@@ -21,7 +21,8 @@ import numpy as np
 
 from .config import BeamConfig, ScalarConfig, as_dict, build, to_toml
 from .errors import NewtonError
-from .safety import (InputError, OutputError, OutputFolder, check_memory, check_stability,
+from .safety import (GROWTH_FACTOR, InputError, OutputError, OutputFolder, check_initial_beam,
+                     check_memory, check_stability, first_growth, first_inadmissible,
                      first_nonfinite)
 
 __all__ = ["RunResult", "InputError", "OutputError", "run", "CHECKPOINT"]
@@ -53,24 +54,36 @@ def _write_json(path: Path, data: dict) -> Path:
 
 
 def _finite_summary(summary: dict) -> list[str]:
-    """Replace the non-finite numbers of ``summary`` (nested one level) by ``None``; returns
-    their keys."""
+    """Replace the non-finite numbers of ``summary`` (at any depth, in tables and lists) by
+    ``None``; returns their keys (``failure.then.residual``)."""
     bad = []
-    for key, value in list(summary.items()):
+
+    def clean(value, key: str):
         if isinstance(value, float) and not np.isfinite(value):
-            summary[key] = None
             bad.append(key)
-        elif isinstance(value, dict):
-            for k, v in list(value.items()):
-                if isinstance(v, float) and not np.isfinite(v):
-                    value[k] = None
-                    bad.append(f"{key}.{k}")
+            return None
+        if isinstance(value, dict):
+            return {k: clean(v, f"{key}.{k}" if key else k) for k, v in value.items()}
+        if isinstance(value, list):
+            return [clean(v, f"{key}[{i}]") for i, v in enumerate(value)]
+        return value
+
+    summary.update(clean(dict(summary), ""))
     return bad
 
 
 def _nonfinite_variables(dataset) -> list[str]:
     return [name for name, var in dataset.data_vars.items()
             if np.issubdtype(var.dtype, np.floating) and not np.isfinite(var.values).all()]
+
+
+def _kept(k: int, level: str) -> str:
+    """What the outputs of a march cut before the level (slice) ``k`` hold."""
+    unit = level.split()[0]
+    if k <= 2:
+        return (f"only the initial data precede it: no solution.nc, figures or ParaView files "
+                f"are written")
+    return f"the outputs hold the {k} {unit}s before it"
 
 
 def _stop_at_nonfinite(summary: dict, solution, grid, direction: str, method: str, what: str):
@@ -84,13 +97,62 @@ def _stop_at_nonfinite(summary: dict, solution, grid, direction: str, method: st
         return solution
     level = "slice a" if direction == "space" else "level j"
     message = (f"the march produced a value of {what} that is not finite at {level} = {k} "
-               f"(the data or the steps are outside the range the scheme resolves); the "
-               f"outputs hold the {k} {level.split()[0]}s before it")
+               f"(the data or the steps are outside the range the scheme resolves); "
+               f"{_kept(k, level)}")
     summary.update(status="failed", failure={"kind": "non-finite", "quantity": what,
                                              "node": [k, 0] if axis == 0 else [0, k],
                                              "message": message})
     phi = solution.phi[:, :k] if axis == 1 else solution.phi[:k]
     return _partial(grid, phi, direction, method, {})
+
+
+def _cut(summary: dict, solution, grid, direction: str, method: str, failure: dict):
+    """The solution before the level (slice) ``failure["level"]``, the failure recorded in
+    ``summary`` (a failure found later in the march, a Newton failure, is kept under
+    ``failure.then``)."""
+    k = failure.pop("level")
+    previous = summary.get("failure")
+    if previous is not None:
+        failure["then"] = previous
+    summary.update(status="failed", failure=failure)
+    phi = solution.phi[:, :k] if direction == "space" else solution.phi[:k]
+    return _partial(grid, phi, direction, method, {})
+
+
+def _stop_at_inadmissible(summary: dict, solution, grid, beam, direction: str, method: str):
+    """The beam's solution before the first level (slice) whose strains or rates leave the
+    admissible range (:data:`msvi.safety.BEAM_RANGES`, docs/safety.md)."""
+    if solution is None:
+        return None
+    found = first_inadmissible(beam, solution.grid, solution.phi, direction)
+    if found is None:
+        return solution
+    level = "slice a" if direction == "space" else "level j"
+    k = found["level"]
+    found.update(kind="inadmissible", message=(
+        f"the march left the admissible range of the beam at {level} = {k}: the "
+        f"{found['quantity']} is {found['value']:.6g} at node {tuple(found['node'])}, "
+        f"admissible {found['bound']} (docs/safety.md); {_kept(k, level)}"))
+    return _cut(summary, solution, grid, direction, method, found)
+
+
+def _stop_at_growth(summary: dict, solution, grid, direction: str, method: str,
+                    prescribed: tuple[bool, bool], c: float):
+    """The scalar solution before the first level (slice) where ``|φ|`` exceeds the growth
+    bound of its data (:func:`msvi.safety.growth_bound`, docs/safety.md)."""
+    if solution is None:
+        return None
+    found = first_growth(solution.phi, solution.grid, direction, prescribed, c)
+    if found is None:
+        return solution
+    level = "slice a" if direction == "space" else "level j"
+    k = found["level"]
+    found.update(kind="growth", quantity="|phi|", message=(
+        f"the field grew beyond the bound of its initial and side data at {level} = {k}: "
+        f"|phi| = {found['value']:.6g} at node {tuple(found['node'])}, bound "
+        f"{found['bound']:.6g} = {GROWTH_FACTOR:g} (M + R D) (docs/safety.md; an unstable "
+        f"march: `msvi stability predict`); {_kept(k, level)}"))
+    return _cut(summary, solution, grid, direction, method, found)
 
 
 def _refuse_nonfinite(summary: dict, dataset) -> bool:
@@ -266,6 +328,8 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
     summary["wall_time_s"] = time.perf_counter() - clock
     solution = _stop_at_nonfinite(summary, solution, grid, scenario.direction, method,
                                   "the configurations g")
+    solution = _stop_at_inadmissible(summary, solution, grid, scenario.beam,
+                                     scenario.direction, method)
     dataset = None
     if solution is not None:
         summary["steps_computed"] = int((solution.grid.N if time_march else solution.grid.A) - 1)
@@ -316,6 +380,10 @@ def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log, 
     summary["wall_time_s"] = time.perf_counter() - clock
     solution = _stop_at_nonfinite(summary, solution, grid, scenario.direction,
                                   f"{scenario.direction} stepping", "the field phi")
+    solution = _stop_at_growth(summary, solution, grid, scenario.direction,
+                               f"{scenario.direction} stepping",
+                               tuple(side != "natural" for side in scenario.sides),
+                               float(config.field.c))
     dataset = None
     if solution is not None:
         if solution.residual.size:
@@ -363,6 +431,9 @@ def run(config: BeamConfig | ScalarConfig, out: str | Path, *, resume: bool = Fa
             and checkpoint.exists()):
         _read_resume(checkpoint, to_toml(config))   # refused at once, before the checks below
     estimate = check_memory(config)
+    if isinstance(config, BeamConfig):
+        with np.errstate(all="ignore"):
+            check_initial_beam(scenario)
     extra = {"stability": check_stability(config, scenario, force=force)}
     if extra["stability"].get("forced") and log is not None:
         log(f"--force: {extra['stability']['message']}")

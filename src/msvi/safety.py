@@ -4,7 +4,8 @@ Before any computation, in this order (each refusal is an :class:`InputError`: e
 and no output folder is created for it):
 
 1. the configuration (:mod:`msvi.config`: types, ranges, coordinates that would overflow,
-   admissible initial data of the beam);
+   admissible initial data of the beam), and the beam's two initial levels (slices) as built
+   (:func:`check_initial_beam`: their strains and rates inside :data:`BEAM_RANGES`);
 2. the memory the march and its outputs will hold (:func:`memory_estimate`) against the
    memory available (:func:`available_memory`);
 3. the linear stability of the march (:func:`check_stability`, the fast predictor
@@ -15,7 +16,10 @@ and no output folder is created for it):
    by killed writes (``.*.tmp``) are removed.
 
 After the march, :func:`first_nonfinite` finds the first level (slice) holding a value that
-is not finite, so that nothing non-finite is written as if it were a result.
+is not finite, :func:`first_inadmissible` the first level of a beam whose strains or rates
+leave the admissible range (:data:`BEAM_RANGES`), and :func:`first_growth` the first level of a
+scalar field beyond the growth bound of its initial and side data (:func:`growth_bound`), so
+that nothing non-finite, inadmissible or blown up is written as if it were a result.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ import numpy as np
 
 __all__ = ["InputError", "OutputError", "memory_estimate", "available_memory", "check_memory",
            "stability_problem", "check_stability", "OutputFolder", "first_nonfinite",
+           "first_inadmissible", "check_initial_beam", "growth_bound", "first_growth", "BEAM_RANGES", "GROWTH_FACTOR",
            "LOCK", "BYTES_PER_NODE"]
 
 LOCK = ".msvi.lock"
@@ -352,3 +357,130 @@ def first_nonfinite(array, axis: int = 0) -> int | None:
     bad = ~np.isfinite(a)
     other = tuple(i for i in range(a.ndim) if i != axis)
     return int(np.argmax(bad.any(axis=other)))
+
+
+#: the admissible strains and rates of a beam during a run (docs/safety.md): the stretch
+#: ``Γ3`` (``Γ3 <= 0``: the section turned inside out; above 10: ten times the rest length,
+#: far outside the linear elastic law of (5.1)), the shear ``|(Γ1, Γ2)|``, and the rotation
+#: of a section per element ``Δs |Ω|`` and per step ``Δt |ω|`` in the coordinates of the
+#: retraction (below π, as for the initial data: inside the domain of its inverse)
+BEAM_RANGES = {"stretch": (0.0, 10.0), "shear": 10.0, "turn_per_element": math.pi,
+               "turn_per_step": math.pi}
+
+
+def first_inadmissible(beam, grid, g, direction: str = "time") -> dict | None:
+    """The first level (``direction = "time"``) or slice (``"space"``) of the beam field ``g``
+    ``(N+1, A+1, 4, 4)`` whose strains or rates leave :data:`BEAM_RANGES`, as ``{"level",
+    "node", "quantity", "value", "bound"}``, or ``None``. A strain ``η_a^j`` (the edge
+    ``(j, a) - (j, a+1)``) belongs to level ``j`` and to slice ``a+1``; a rate ``ξ_a^j`` (the
+    edge ``(j, a) - (j+1, a)``) to level ``j+1`` and to slice ``a``: the level whose
+    computation produced it. The levels ``0, 1`` (slices ``0, 1``) are the initial data."""
+    from .models.beam.diagnostics import rates
+
+    with np.errstate(all="ignore"):
+        xi, eta = rates(beam, grid, g)
+        lo, hi = BEAM_RANGES["stretch"]
+        checks = [  # (values over the edges, bound test, quantity, bound, rates?)
+            (eta[..., 5], lambda v: (v > lo) & (v <= hi), "stretch Gamma3", f"({lo:g}, {hi:g}]",
+             False),
+            (np.linalg.norm(eta[..., 3:5], axis=-1), lambda v: v <= BEAM_RANGES["shear"],
+             "shear |(Gamma1, Gamma2)|", f"<= {BEAM_RANGES['shear']:g}", False),
+            (grid.ds * np.linalg.norm(eta[..., :3], axis=-1),
+             lambda v: v < BEAM_RANGES["turn_per_element"],
+             "section rotation per element ds |Omega|", "< pi", False),
+            (grid.dt * np.linalg.norm(xi[..., :3], axis=-1),
+             lambda v: v < BEAM_RANGES["turn_per_step"],
+             "section rotation per step dt |omega|", "< pi", True),
+        ]
+        best = None
+        space = direction == "space"
+        for values, ok, quantity, bound, rate in checks:
+            bad = ~(np.isfinite(values) & ok(values))
+            if not bad.any():
+                continue
+            j, a = (np.argwhere(bad).T)
+            # the level (slice) each edge belongs to
+            level = (a + (0 if rate else 1)) if space else (j + (1 if rate else 0))
+            k = int(np.argmin(level))
+            found = {"level": int(level[k]), "node": [int(j[k]), int(a[k])],
+                     "quantity": quantity, "value": float(values[j[k], a[k]]), "bound": bound}
+            if best is None or found["level"] < best["level"]:
+                best = found
+        return best
+
+
+def check_initial_beam(scenario) -> None:
+    """Refuse (:class:`InputError`) a beam scenario whose initial data, the levels ``g^0,
+    g^1`` (time stepping) or the slices ``g_0, g_1`` (space stepping) as built, have strains
+    or a rate outside :data:`BEAM_RANGES`: a velocity of 1e8 m/s stretching the first step by
+    a factor 10⁴, a stretch ``Γ3 <= 0`` of the first step. (The two are marched as three, the
+    second repeated, so that the grid is a valid one: the repeated level adds a zero rate and
+    the strains of the second.)"""
+    import dataclasses
+
+    grid, direction = scenario.grid, scenario.direction
+    first, second = (np.asarray(x, dtype=np.float64) for x in scenario.data(grid))
+    axis = 1 if direction == "space" else 0
+    g = np.stack([first, second, second], axis=axis)
+    short = dataclasses.replace(grid, **({"A": 2} if axis else {"N": 2}))
+    found = first_inadmissible(scenario.beam, short, g, direction)
+    if found is None or found["level"] > 1:
+        return
+    where = "slices" if axis else "levels"
+    node = tuple(found["node"])
+    raise InputError(f"the initial data ({where} 0 and 1, from initial.strain and "
+                     f"initial.velocity) leave the admissible range of the beam: the "
+                     f"{found['quantity']} is {found['value']:.6g} at node {node}, admissible "
+                     f"{found['bound']} (docs/safety.md)")
+
+
+#: the growth a scalar field may show over a run, relative to its initial and side data
+#: (:func:`growth_bound`): the threshold ``K`` of the stability prediction
+GROWTH_FACTOR = 1e6
+
+
+def growth_bound(phi, grid, direction: str, prescribed: tuple[bool, bool], c: float = 1.0,
+                 factor: float = GROWTH_FACTOR) -> float:
+    """The largest ``|φ|`` a scalar run of ``grid`` may reach: ``K (M + R D)``, ``K =
+    factor``, ``M`` the largest ``|φ|`` of the data (the two initial levels, or slices, and
+    the prescribed sides), ``R`` the largest rate of the data (``|Δφ|/Δt`` and
+    ``c |Δφ|/Δs`` for time stepping, ``|Δφ|/Δs`` and ``|Δφ|/(c Δt)`` for space stepping, over
+    the same nodes), ``D`` the length of the march (``T = N Δt`` or ``L = A Δs``). A solution
+    of the wave equation stays below ``M + R D`` (d'Alembert); ``K`` leaves room for any
+    physical amplification of the built-in models and flags an instability long before
+    float64 overflows."""
+    phi = np.asarray(phi, dtype=np.float64)
+    phi = phi.reshape(phi.shape[0], phi.shape[1], -1)
+    if direction == "space":          # the transposed picture: march along axis 0
+        phi = np.swapaxes(phi, 0, 1)
+        step, across, D = grid.ds, c * grid.dt, grid.A * grid.ds
+    else:
+        step, across, D = grid.dt, grid.ds / c, grid.N * grid.dt
+    data = [phi[:2]]
+    for side, given in zip((0, -1), prescribed, strict=True):
+        if given:
+            data.append(phi[:, side][:, None])
+    M = max(float(np.abs(d).max()) for d in data)
+    R = float(np.abs(np.diff(phi[:2], axis=0)).max()) / step
+    R = max(R, float(np.abs(np.diff(phi[:2], axis=1)).max()) / across)
+    for d in data[1:]:
+        R = max(R, float(np.abs(np.diff(d, axis=0)).max()) / step)
+    return factor * (M + R * D)
+
+
+def first_growth(phi, grid, direction: str, prescribed: tuple[bool, bool], c: float = 1.0,
+                 factor: float = GROWTH_FACTOR) -> dict | None:
+    """The first level (slice) where ``|φ|`` exceeds :func:`growth_bound`, as ``{"level",
+    "node", "value", "bound"}``, or ``None``."""
+    bound = growth_bound(phi, grid, direction, prescribed, c, factor)
+    a = np.abs(np.asarray(phi, dtype=np.float64))
+    a = a.reshape(a.shape[0], a.shape[1], -1).max(axis=-1)
+    bad = ~(a <= max(bound, np.finfo(np.float64).tiny))
+    if not bad.any():
+        return None
+    axis = 1 if direction == "space" else 0
+    level = int(np.argmax(bad.any(axis=1 - axis)))
+    row = a[:, level] if axis == 1 else a[level]
+    other = int(np.argmax(np.where(np.isfinite(row), row, np.inf)))
+    node = [other, level] if axis == 1 else [level, other]
+    return {"level": level, "node": node, "value": float(a[node[0], node[1]]), "bound": bound}

@@ -64,7 +64,8 @@ BEAM_KEYS = {
                                             [2.0, 0, 1.0, 0, 0, 1.0], [1e3, 0, 0, 0, 0, 1.0],
                                             [0, 0, 0, 0.5, 0, 1.0]]),
     ("initial", "velocity"): st.sampled_from([[0.0] * 6, [0, 0, 0, 0, 0, 1e8],
-                                              [0, 0, 3.0, 0.1, 0, 0], [1e5, 0, 0, 0, 0, 0]]),
+                                              [0, 0, 3.0, 0.1, 0, 0], [1e5, 0, 0, 0, 0, 0],
+                                              [0, 0, 0, 0, -2500.0, 0], [0, 0, 0, 1e8, 0, 0]]),
     ("section", "side"): st.sampled_from([0.01, 1e-300, 1e308, 0.0, "0.01"]),
     ("material", "nu"): st.sampled_from([0.3, 0.5, 0.7, -1.0, "0.3"]),
     ("march", "local_solve"): st.sampled_from(["generic", "closed-form", "fast"]),
@@ -124,6 +125,15 @@ def finite_outputs(folder: Path) -> None:
     for key in ("max_error_vs_exact", "energy_relative_variation", "momentum_map_drift"):
         if key in summary:
             assert math.isfinite(summary[key])
+    if "eta" in ds:            # the beam: strains inside the admissible range (docs/safety.md)
+        from msvi.safety import BEAM_RANGES
+
+        eta = ds["eta"].values
+        lo, hi = BEAM_RANGES["stretch"]
+        assert ((eta[..., 5] > lo) & (eta[..., 5] <= hi)).all()
+        assert (np.linalg.norm(eta[..., 3:5], axis=-1) <= BEAM_RANGES["shear"]).all()
+        assert (summary["ds"] * np.linalg.norm(eta[..., :3], axis=-1)
+                < BEAM_RANGES["turn_per_element"]).all()
 
 
 def check(data: dict) -> None:

@@ -206,14 +206,16 @@ def test_an_unstable_space_march_is_refused(tmp_path):
 
 
 def test_force_runs_it_and_records_the_prediction(tmp_path):
+    """c dt/ds = 1.05 on 40 steps: predicted unstable; forced, it runs (and stays within the
+    growth bound of its data: tests/cli/test_run_checks.py) and records the prediction."""
     out = tmp_path / "out"
-    result, _ = invoke("run", write(tmp_path, wave_spec(dt=0.1)), "--out", out, "--force")
+    result, _ = invoke("run", write(tmp_path, wave_spec(dt=0.0525)), "--out", out, "--force")
     assert result.exit_code == 0, result.output
-    assert "--force: ran a march predicted unstable (G = 5.558e+43)" in result.output
+    assert "--force: ran a march predicted unstable (G = " in result.output
     summary = json.loads((out / "summary.json").read_text())
     stability = summary["stability"]
     assert stability["verdict"] == "unstable" and stability["forced"] is True
-    assert stability["courant"] == {"c": pytest.approx(2.0)}
+    assert stability["courant"] == {"c": pytest.approx(1.05)}
     assert stability["log10_amplification"] > 6
     no_nonfinite_written(out)
 
@@ -225,21 +227,6 @@ def test_a_stable_run_records_its_prediction(tmp_path):
     stability = json.loads((out / "summary.json").read_text())["stability"]
     assert stability["verdict"] == "stable" and stability["forced"] is False
     assert stability["log10_amplification"] <= 6 and stability["method"] == "sampled"
-
-
-def test_a_forced_run_that_overflows_exits_1_and_writes_nothing_non_finite(tmp_path):
-    """c dt/ds = 3 grows by about 34 per step: past 1e308 within the run."""
-    out = tmp_path / "out"
-    result, _ = invoke("run", write(tmp_path, wave_spec(dt=0.15, N=400)), "--out", out, "--force")
-    assert result.exit_code == 1, result.output
-    assert "non-finite values in energy" in result.output and "Traceback" not in result.output
-    summary = json.loads((out / "summary.json").read_text())
-    failure = summary["failure"]
-    assert summary["status"] == "failed" and "energy" in failure["non_finite"]
-    assert summary["energy_relative_variation"] is None      # not written as a number
-    assert 2 < failure["node"][0] < 400                       # the level where it stopped
-    no_nonfinite_written(out)
-    assert not (out / "solution.nc").exists() and not list(out.glob("*.png"))
 
 
 def test_the_library_check_on_a_users_own_grid():

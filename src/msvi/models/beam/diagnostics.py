@@ -19,6 +19,7 @@ of its ``info["eta"]``, ``(N+1, A, 6)``.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -28,7 +29,8 @@ from ...lie.momentum import lie_momentum_maps
 from ...structure.evolution import space_momenta, time_momenta
 from .density import E6, Beam
 
-__all__ = ["energy_and_scale", "time_energy", "space_energy", "momentum_maps", "strain_range"]
+__all__ = ["energy_and_scale", "time_energy", "space_energy", "momentum_maps", "strain_range",
+           "rates"]
 
 
 def _rectangle_rates(beam, grid, g):
@@ -36,6 +38,19 @@ def _rectangle_rates(beam, grid, g):
 
     g = jnp.asarray(g)
     return g, rectangle_velocities(beam.lagrangian, grid, g), _strains(beam.lagrangian, grid, g)
+
+
+def rates(beam: Beam, grid: Grid, g) -> tuple[np.ndarray, np.ndarray]:
+    """The velocities ``ξ`` ``(N, A+1, 6)`` and strains ``η`` ``(N+1, A, 6)`` of the field
+    ``g`` (4.2), on the time and space edges of the beam's cells."""
+    def both(g):
+        if beam.quadrature != "triangle":
+            return _rectangle_rates(beam, grid, g)[1:]
+        return velocities(beam.lagrangian, grid, g), strains(beam.lagrangian, grid, g)
+
+    # one compiled program (about 1 s) rather than the operations one by one (about 10 s)
+    xi, eta = jax.jit(both)(jnp.asarray(g, dtype=jnp.float64))
+    return np.asarray(xi), np.asarray(eta)
 
 
 def _rectangle_quadrature(beam, density, g, xi, eta):
