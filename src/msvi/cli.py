@@ -307,6 +307,68 @@ def plot(folder: Path) -> None:
         click.echo(str(figure))
 
 
+@main.command()
+@click.argument("config_file", metavar="CONFIG.toml")
+@click.option("--data", "data", required=True, metavar="MEASURED",
+              help="Measured positions: a solution.nc of msvi run, a NetCDF file with "
+                   "'position' (time[, node], component), or a CSV t,x,y,z or t,node,x,y,z "
+                   "(seconds, metres; docs/inverse.md).")
+@click.option("--params", "names", multiple=True, metavar="NAME",
+              help="A parameter to identify: E, G or rho (repeatable, or several in one "
+                   "quoted list; default E G).")
+@click.option("--start", "starts", multiple=True, metavar="NAME=VALUE",
+              help="A start value (default: the configuration's value).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default ./msvi-output/fit-NAME).")
+def fit(config_file: str, data: str, names: tuple[str, ...], starts: tuple[str, ...],
+        out: Path | None) -> None:
+    """Identify the beam parameters of CONFIG.toml (or a built-in scenario) from measured
+    positions: writes fit.json (estimates, standard errors, residual, iterations, start
+    values) and fit.png into the output folder. Exit status 0 on success, 1 on a failed fit,
+    2 on bad input."""
+    from .config import ConfigError, resolve
+    from .fitting import FitInputError, fit_beam, read_measurements, write_fit
+    from .safety import InputError, OutputFolder
+
+    params = [n for chunk in (names or ("E G",)) for n in chunk.replace(",", " ").split()]
+    try:
+        start = {}
+        for item in starts:
+            key, sep, value = item.partition("=")
+            try:
+                start[key.strip()] = float(value) if sep else None
+            except ValueError:
+                start[key.strip()] = None
+            if start[key.strip()] is None:
+                raise FitInputError(f"--start takes NAME=VALUE with a number, got {item!r}")
+        config = resolve(config_file)
+        measurements = read_measurements(data)
+        out = out or Path("msvi-output") / f"fit-{config.name}"
+        folder = OutputFolder(out, disk=1 << 20)
+        folder.check()
+        result = fit_beam(config, measurements, params, start)
+        with folder:
+            files = write_fit(result, out)
+    except OSError as exc:
+        _fail(f"writing the fit into {out} failed: {exc.strerror or exc}", 1)
+    except (ConfigError, FitInputError, InputError, ValueError, TypeError) as exc:
+        _fail(str(exc), 2)
+    except KeyboardInterrupt:
+        _fail("interrupted; nothing was written", 130)
+    except Exception as exc:  # an internal error: one line
+        _fail(f"internal error: {type(exc).__name__}: {exc}", 1)
+    f = result.fit
+    click.echo(f"fit of {config.name} to {data}: {f.measurements} measurements, "
+               f"{f.jacobians} iterations ({f.evaluations} evaluations)")
+    for name, value, error, x0 in zip(f.names, f.estimate, f.standard_error, f.start,
+                                      strict=True):
+        click.echo(f"  {name:4s} = {value:.10g} ± {error:.3g}   (start {x0:.6g})")
+    click.echo(f"  residual norm {f.residual_norm:.6g} m, noise {f.noise:.3g} m")
+    click.echo(f"  written to {', '.join(str(p) for p in files)}")
+    if result.status != "ok":
+        _fail(f"the fit failed: {result.reason}", 1)
+
+
 def _stability_problem(path: str):
     """A TOML configuration as the plain problem of the stability analysis."""
     from .config import BeamConfig, ConfigError, load_config

@@ -47,7 +47,8 @@ class Fit:
     ``standard_error``, ``covariance`` (``p x p``), ``residual_norm`` ``|m(θ̂) - y|`` (in the
     data's units), ``noise`` ``s`` (the residual's standard deviation, ``|m(θ̂) - y|/sqrt(m -
     p)``), ``measurements`` ``m``, ``evaluations`` of the model and of its Jacobian,
-    ``converged`` and the solver's ``message``."""
+    ``converged``, the solver's ``message`` and ``fitted``, the model's values at the
+    estimate (the data's shape)."""
 
     names: tuple[str, ...]
     estimate: np.ndarray
@@ -61,6 +62,7 @@ class Fit:
     jacobians: int
     converged: bool
     message: str
+    fitted: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         """The fit as plain numbers (for JSON)."""
@@ -144,7 +146,8 @@ def least_squares(model: Callable[[jax.Array], jax.Array], data, start: dict[str
         covariance = np.full((p, p), np.inf)
     return Fit(names, estimate, theta0, np.sqrt(np.abs(np.diag(covariance))), covariance,
                float(np.sqrt(ssr)), noise, m, int(result.nfev), int(result.njev or 0),
-               bool(result.status > 0), str(result.message))
+               bool(result.status > 0), str(result.message),
+               (r + np.asarray(target)).reshape(data.shape))
 
 
 def beam_parameters(beam, grid, g0, g1, *, left="natural", right="natural",
