@@ -253,8 +253,8 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
     rectangle = quadrature != "triangle"
 
     if rectangle:
+        from ..lie.equations import strains as rectangle_strains
         from ..lie.rectangle import rectangle_cell_terms, rectangle_velocities
-        from ..lie.rectangle import _strains as rectangle_strains
 
         if "xi" in solution.info:
             xi = _check_rates(solution.info["xi"], (N, A + 1, 6), "xi")

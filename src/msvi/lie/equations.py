@@ -21,8 +21,8 @@ from ..equations import assemble
 from ..grid import TRIANGLE, Grid
 from .lagrangian import LieLagrangian
 
-__all__ = ["velocities", "strains", "cell_terms", "trivialized_partials", "stationarity",
-           "stationarity_scale", "check_group_field"]
+__all__ = ["relative_rates", "level_strains", "velocities", "strains", "cell_terms",
+           "trivialized_partials", "stationarity", "stationarity_scale", "check_group_field"]
 
 
 def check_group_field(lagrangian: LieLagrangian, grid: Grid, g, name: str = "g"):
@@ -34,21 +34,30 @@ def check_group_field(lagrangian: LieLagrangian, grid: Grid, g, name: str = "g")
     return g
 
 
-def _relative(lagrangian, a, b):
+def relative_rates(lagrangian, a, b, step) -> jax.Array:
+    """``τ^{-1}(a^{-1} b)/h`` (4.2), element by element: the velocities of the edges from
+    ``a`` to ``b`` for ``h = Δt`` (``b`` the later level), their strains for ``h = Δs`` (``b``
+    the next node). The one formula of the rates of a group field; ``lagrangian``: anything
+    with a ``group`` and a ``retraction`` (triangle or rectangle densities)."""
     group = lagrangian.group
-    return group.compose(group.inverse(a), b)
+    return lagrangian.retraction.tau_inv(group.compose(group.inverse(a), b)) / step
+
+
+def level_strains(lagrangian, g, ds) -> jax.Array:
+    """``η_a = τ^{-1}(g_a^{-1} g_{a+1})/Δs`` of one level ``g: (A+1, n, n)``, ``(A, dim)``."""
+    return relative_rates(lagrangian, g[:-1], g[1:], ds)
 
 
 def velocities(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
     """``ξ_a^j = τ^{-1}((g_a^j)^{-1} g_a^{j+1})/Δt`` (4.2), shape ``(N, A+1, dim)``."""
     g = check_group_field(lagrangian, grid, g)
-    return lagrangian.retraction.tau_inv(_relative(lagrangian, g[:-1], g[1:])) / grid.dt
+    return relative_rates(lagrangian, g[:-1], g[1:], grid.dt)
 
 
 def strains(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
     """``η_a^j = τ^{-1}((g_a^j)^{-1} g_{a+1}^j)/Δs`` (4.2), shape ``(N+1, A, dim)``."""
     g = check_group_field(lagrangian, grid, g)
-    return lagrangian.retraction.tau_inv(_relative(lagrangian, g[:, :-1], g[:, 1:])) / grid.ds
+    return relative_rates(lagrangian, g[:, :-1], g[:, 1:], grid.ds)
 
 
 def cell_terms(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None):

@@ -12,6 +12,7 @@ import jax
 import jax.numpy as jnp
 
 from ..grid import Grid
+from .equations import level_strains, relative_rates
 from .lagrangian import LieLagrangian
 
 __all__ = ["lie_time_lagrangian", "lie_space_lagrangian", "trivialized_gradient"]
@@ -19,10 +20,9 @@ __all__ = ["lie_time_lagrangian", "lie_space_lagrangian", "trivialized_gradient"
 
 def lie_time_lagrangian(lagrangian: LieLagrangian, grid: Grid):
     """``L̄_d(j, g^j, ξ^j)``: ``g^j: (A+1, n, n)``, ``ξ^j: (A, dim)``."""
-    group, tau = lagrangian.group, lagrangian.retraction
 
     def L(j, g, xi):
-        eta = tau.tau_inv(group.compose(group.inverse(g[:-1]), g[1:])) / grid.ds
+        eta = level_strains(lagrangian, g, grid.ds)
         a = jnp.arange(grid.A)
         cell = jax.vmap(lambda gc, x, e, ac: lagrangian(gc, x, e, grid.dt, grid.ds, j, ac))
         return jnp.sum(cell(g[:-1], xi, eta, a))
@@ -32,10 +32,9 @@ def lie_time_lagrangian(lagrangian: LieLagrangian, grid: Grid):
 
 def lie_space_lagrangian(lagrangian: LieLagrangian, grid: Grid):
     """``N̄_d(a, g_a, η_a)``: ``g_a: (N+1, n, n)``, ``η_a: (N, dim)``."""
-    group, tau = lagrangian.group, lagrangian.retraction
 
     def Nd(a, g, eta):
-        xi = tau.tau_inv(group.compose(group.inverse(g[:-1]), g[1:])) / grid.dt
+        xi = relative_rates(lagrangian, g[:-1], g[1:], grid.dt)
         j = jnp.arange(grid.N)
         cell = jax.vmap(lambda gc, x, e, jc: lagrangian(gc, x, e, grid.dt, grid.ds, jc, a))
         return jnp.sum(cell(g[:-1], xi, eta, j))

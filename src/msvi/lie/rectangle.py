@@ -77,7 +77,7 @@ from ..equations import assemble
 from ..grid import RECTANGLE, Cell, Grid
 from ..lagrangian import cached_transpose, replaced, with_params
 from ..pytree import register
-from .equations import check_group_field
+from .equations import check_group_field, strains, velocities
 from .lagrangian import OnGroup
 from .retractions import Retraction
 
@@ -289,14 +289,7 @@ class SwappedArguments:
 
 def rectangle_velocities(lag: LieRectangleLagrangian, grid: Grid, g) -> jax.Array:
     """``ξ_a^j = τ^{-1}((g_a^j)^{-1} g_a^{j+1})/Δt`` on every time edge, ``(N, A+1, dim)``."""
-    g = check_group_field(lag, grid, g)
-    group = lag.group
-    return lag.retraction.tau_inv(group.compose(group.inverse(g[:-1]), g[1:])) / grid.dt
-
-
-def _strains(lag, grid, g):
-    group = lag.group
-    return lag.retraction.tau_inv(group.compose(group.inverse(g[:, :-1]), g[:, 1:])) / grid.ds
+    return velocities(lag, grid, g)
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1))
@@ -319,7 +312,7 @@ def rectangle_cell_terms(lag: LieRectangleLagrangian, grid: Grid, g, xi=None, et
     instead of recomputing them from ``g`` (which loses ``ε/(Δt|ξ|)`` to rounding)."""
     g = check_group_field(lag, grid, g)
     xi = rectangle_velocities(lag, grid, g) if xi is None else jnp.asarray(xi, jnp.float64)
-    eta = _strains(lag, grid, g) if eta is None else jnp.asarray(eta, jnp.float64)
+    eta = strains(lag, grid, g) if eta is None else jnp.asarray(eta, jnp.float64)
     if xi.shape != (grid.N, grid.A + 1, lag.dim):
         raise ValueError(f"xi must have shape (N, A+1, dim) = {(grid.N, grid.A + 1, lag.dim)}, "
                          f"got {xi.shape}")

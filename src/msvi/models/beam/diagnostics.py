@@ -32,10 +32,8 @@ __all__ = ["energy_and_scale", "time_energy", "space_energy", "momentum_maps", "
 
 
 def _rectangle_rates(beam, grid, g):
-    from ...lie.rectangle import _strains, rectangle_velocities
-
     g = jnp.asarray(g)
-    return g, rectangle_velocities(beam.lagrangian, grid, g), _strains(beam.lagrangian, grid, g)
+    return g, velocities(beam.lagrangian, grid, g), strains(beam.lagrangian, grid, g)
 
 
 def _rectangle_quadrature(beam, density, g, xi, eta):
