@@ -35,7 +35,7 @@ import numpy as np
 
 import msvi
 from msvi.models import kink, klein_gordon, plane_wave, sine_gordon
-from msvi.solvers import marching
+from msvi.solvers import rectangle_step as stepping   # the stepper looks these names up here
 
 RULES = ("triangle", "trapezoidal", "midpoint")
 
@@ -104,6 +104,15 @@ def accuracy(repeat: int) -> None:
         print(f"{ds:6.3f} {grid.A:4d} {grid.N:4d}  " + "  ".join(cols))
 
 
+def whole_level_tests(level_step):
+    """A level step of an earlier revision, which takes no ``nodes`` argument: its tests of
+    the whole level stand for those of every node (the march reduces them alike)."""
+    def step(*args, nodes=False, **kwargs):
+        return level_step(*args, **kwargs)
+
+    return step
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--A", type=int, default=160)
@@ -138,11 +147,11 @@ def main() -> None:
     }
     print(f"A = {args.A} elements, {args.steps} steps, dt = {dt:g}, ds = {ds:g}; "
           f"best of {args.repeat}")
-    present, carries = marching.level_step, marching.carries_known
+    present, carries = stepping.level_step, stepping.carries_known
     previous = previous_level_step(args.previous) if args.previous else None
     versions = {"": present}
     if previous is not None:
-        versions[f" @{args.previous}"] = previous.level_step
+        versions[f" @{args.previous}"] = whole_level_tests(previous.level_step)
     runs, iterations, results = {}, {}, {}
     for name, (make, exact) in models.items():
         phi0, phi1 = np.asarray(exact(0.0, s)), np.asarray(exact(dt, s))
@@ -160,14 +169,14 @@ def main() -> None:
                     return msvi.time_stepping(lag, grid, phi0, phi1, left=left, right=right,
                                               chunk=grid.N)
 
-                marching.level_step = step
+                stepping.level_step = step
                 if tag:   # the previous step computes the known part of its rows itself
-                    marching.carries_known = lambda plan: False
+                    stepping.carries_known = lambda plan: False
                 try:
                     result = run()  # compiles
                 finally:
-                    marching.level_step = present
-                    marching.carries_known = carries
+                    stepping.level_step = present
+                    stepping.carries_known = carries
                 iterations[name, rule + tag] = int(result.iterations.max())
                 results[name, rule + tag] = result.phi
                 runs[name, rule + tag] = run

@@ -504,17 +504,21 @@ def _target(plan, cur, j, left_vals, right_vals):
     return target, fixed
 
 
-def _outputs(cur, u, converged, rel, it, fixed, details):
+def _outputs(cur, u, converged, rel, it, fixed, details, nodes=False):
     ok = converged | fixed
     rel = jnp.where(fixed, 0.0, rel)
     if details:
         return ok, rel
+    if nodes:
+        return cur[-1], u, ok, rel, it
     return cur[-1], u, jnp.all(ok), jnp.max(rel), it
 
 
-def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False):
-    """``(φ^{j-1}, φ^j) -> (φ_A^j, φ^{j+1})`` and diagnostics, as the triangle step returns
-    them (``φ_A^j`` is unchanged here)."""
+def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False,
+               nodes: bool = False):
+    """``(φ^{j-1}, φ^j) -> (φ_A^j, φ^{j+1}, converged, residual, iterations)`` (``φ_A^j`` is
+    unchanged here); the test of the whole level, or with ``nodes`` of each row, ``(A+1,)``
+    (with ``details``: those tests alone)."""
     st = _structure(plan)
     target, fixed = _target(plan, cur, j, left_vals, right_vals)
     if st.linear:
@@ -524,7 +528,7 @@ def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False)
     else:
         u, converged, rel, it = _implicit_solve(plan, st)(prev, cur, target, j)
         converged, it = converged > 0.5, it.astype(jnp.int32)
-    return _outputs(cur, u, converged, rel, it, fixed, details)
+    return _outputs(cur, u, converged, rel, it, fixed, details, nodes)
 
 
 def carries_known(plan) -> bool:
@@ -541,16 +545,17 @@ def known_part(plan, prev, cur, j):
     return level.known, level.known_scale
 
 
-def level_step_carried(plan, prev, cur, j, left_vals, right_vals, known):
+def level_step_carried(plan, prev, cur, j, left_vals, right_vals, known, nodes: bool = False):
     """:func:`level_step` for nonlinear rows, given the known part of its rows (from
     :func:`known_part`, or from the previous step) and returning that of the next step as
     well: ``(φ_A^j, φ^{j+1}, ok, rel, iterations, known^{j+1})``. Its level equals
     :func:`level_step`'s to the rounding of a differently compiled program; it is not
     differentiable (the march's steps are not: :func:`level_step` is, through the implicit
-    function)."""
+    function). With ``nodes``: the tests of each row, as :func:`level_step` returns them."""
     target, fixed = _target(plan, cur, j, left_vals, right_vals)
     level = _Level(plan, prev, cur, target, j, store=True, known=known)
     guess = jnp.where(fixed[:, None], target, 2.0 * cur - prev)
     res = _iterate_nonlinear(plan, level, guess, carry=True)
-    return (*_outputs(cur, res.z, res.converged, res.residual, res.iterations, fixed, False),
-            res.aux)
+    return (*_outputs(cur, res.z, res.converged, res.residual, res.iterations, fixed, False,
+                      nodes), res.aux)
+

@@ -40,7 +40,7 @@ def time_stepping(lagrangian: DiscreteLagrangian, grid: Grid, phi0, phi1, *,
         rtol: relative tolerance of the local Newton solves.
         max_iter: most Newton iterations per node and step.
         chunk: steps compiled into one scan; failures are detected at chunk ends.
-        on_chunk: called after every chunk with a :class:`msvi.solvers.marching.Progress`
+        on_chunk: called after every chunk with a :class:`msvi.solvers.progress.Progress`
             (the level reached and the residuals so far), e.g. for a progress bar.
 
     Returns:

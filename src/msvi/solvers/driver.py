@@ -1,0 +1,344 @@
+"""The march driver: one loop for every stepper (:mod:`msvi.solvers.stepper`).
+
+:func:`march` runs a stepper over the grid on the host, ``chunk`` compiled steps at a time,
+and owns what every march shares:
+
+* **chunks**: the steps ``start, ..., start + chunk - 1`` are one compiled ``lax.scan`` (the
+  last chunk of a march runs past ``N``: its extra steps are computed and discarded, so that
+  every chunk is the same program);
+* **the history**: every level (or, with ``save_every = s > 1``, the levels
+  ``0, s, 2s, ..., N`` only, written inside the compiled loop: the others never leave it),
+  the final value of each level's last node (``Step.end``), the rates and the per-step
+  residuals and iterations;
+* **failures**: a step whose equations did not all pass stops the march at the end of its
+  chunk; the chunk is run again from its first state, reporting its tests node by node (on
+  the failure path only: a per-step argmax costs as much as a step on the CPU), and
+  :class:`~msvi.errors.NewtonError` names the node ``(j, a)`` of the worst failed equation
+  and its residual and keeps every level computed before the failed step;
+* **progress and checkpoints**: ``on_chunk`` receives the stepper's
+  :meth:`~msvi.solvers.stepper.Stepper.checkpoint` after each chunk, and ``resume=state``
+  continues a march from one with the very operations of the uninterrupted run (bit for
+  bit: a chunk recomputes what it carries from its first step).
+
+:func:`flow` is the same march as one JAX program (no chunks, no host checks, every step
+self-contained): differentiable and ``vmap``-able (:mod:`msvi.flows`); reverse mode
+recomputes a step (``jax.checkpoint``) instead of storing its intermediates.
+
+A plan whose ``traced`` property is false (the vector-space rectangle, which factors its
+blocks with the concrete steps) is compiled as a static argument; every other plan is data.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import march_failure
+from .stepper import Stepper
+
+__all__ = ["History", "compiled", "flow", "march", "run_chunk"]
+
+
+class History(NamedTuple):
+    """What :func:`march` returns: ``field`` ``(M, A+1, ...)``, the levels kept (``M = N+1``,
+    or those of ``levels`` with ``save_every``); ``rates`` ``(M-1, ...)`` the rates of the
+    steps of the kept levels ``j < N`` (``None`` for a stepper without rates); ``residual``,
+    ``iterations`` ``(N-1,)`` per step; ``levels``: the indices ``j`` kept (``None`` when all
+    are)."""
+
+    field: np.ndarray
+    rates: np.ndarray | None
+    residual: np.ndarray
+    iterations: np.ndarray
+    levels: np.ndarray | None = None
+
+
+def compiled(fun, *, plan_at: int = 1):
+    """``fun(stepper, plan, ...)`` compiled with the stepper static and the plan as data, or
+    as a static argument too when ``plan.traced`` is false (``plan_at``: the plan's position
+    among the arguments; the arguments before it are static)."""
+    before = tuple(range(plan_at))
+    as_data = jax.jit(fun, static_argnums=before)
+    as_static = jax.jit(fun, static_argnums=(*before, plan_at))
+
+    @functools.wraps(fun)
+    def call(*args):
+        traced = getattr(args[plan_at], "traced", True)
+        return (as_data if traced else as_static)(*args)
+
+    return call
+
+
+def _tests(step):
+    return jnp.all(step.converged), jnp.max(step.residual)
+
+
+@compiled
+def _init(stepper: Stepper, plan, first, second):
+    return stepper.init(plan, first, second)
+
+
+@compiled
+def run_chunk(stepper: Stepper, plan, state, js, sides):
+    """The steps ``js`` of a chunk from ``state``: ``(state, (levels, ends, rates, ok, rel,
+    iterations))``, one row per step."""
+    carry = stepper.chunk_carry(plan, state, js[0])
+
+    def body(c, j):
+        state, carry = c
+        s = stepper.step(plan, state, j, sides, carry, j == js[0])
+        ok, rel = _tests(s)
+        return (s.state, s.carry), (stepper.level(s.state), s.end, s.rate, ok, rel,
+                                    s.iterations)
+
+    (state, _), out = jax.lax.scan(body, (state, carry), js)
+    return state, out
+
+
+@compiled
+def _chunk_tests(stepper: Stepper, plan, state, js, sides):
+    """The tests of every equation of every step of a chunk (the failure path)."""
+    carry = stepper.chunk_carry(plan, state, js[0])
+
+    def body(c, j):
+        state, carry = c
+        s = stepper.step(plan, state, j, sides, carry, j == js[0])
+        return (s.state, s.carry), (s.converged, s.residual)
+
+    return jax.lax.scan(body, (state, carry), js)[1]
+
+
+def _failed_node(stepper, plan, begin, js, sides, k: int) -> int:
+    """The node ``a`` of the worst failed equation of the ``k``-th step of the chunk ``js``
+    that began in the state ``begin``."""
+    ok, rel = (np.asarray(x)[k] for x in _chunk_tests(stepper, plan, begin, js, sides))
+    return int(np.argmax(np.where(ok, -1.0, np.where(np.isfinite(rel), rel, np.inf))))
+
+
+@functools.partial(jax.jit, static_argnums=(0, 2))
+def _chunk_saving(stepper: Stepper, plan, slots: int, state, js, slot, sides):
+    """The steps ``js`` of a chunk keeping only the levels of the steps with ``slot >= 0``:
+    ``(state, levels, ends, rates, φ_A^N, (ok, rel, iterations))``. Step ``j`` writes its
+    level ``φ^j``, the last node of ``φ^j`` as it corrects it (the full history stores that
+    one) and its rates to row ``slot`` of buffers of ``slots + 1`` rows, or to the last row,
+    never read, when ``slot < 0`` (a write to one row that stays in cache, not to the history
+    in memory); ``φ_A^N`` is the last node of level ``N`` as step ``N - 1`` returns it (the
+    value the full history stores; no step corrects it). The test and iterations of every
+    step are returned as by :func:`run_chunk`."""
+    N = plan.grid.N
+    carry = stepper.chunk_carry(plan, state, js[0])
+    shapes = jax.eval_shape(lambda: stepper.step(plan, state, js[0], sides, carry, True))
+    level = stepper.level(state)
+
+    def buffer(shape):
+        return None if shape is None else jnp.zeros((slots + 1, *shape.shape), shape.dtype)
+
+    def write(buf, value, row):
+        if buf is None:
+            return None
+        return jax.lax.dynamic_update_index_in_dim(buf, value, row, 0)
+
+    def body(c, inputs):
+        state, carry, kept_level, kept_end, kept_rate, last = c
+        j, k = inputs
+        s = stepper.step(plan, state, j, sides, carry, j == js[0])
+        # a level not kept goes to the last row, which is never read
+        row = jnp.where(k >= 0, k, slots)
+        kept_level = write(kept_level, stepper.level(state), row)
+        kept_end = write(kept_end, s.end, row)
+        kept_rate = write(kept_rate, s.rate, row)
+        # the last node of level N as step N - 1 returns it (no step corrects it)
+        last = jnp.where(j == N - 1, stepper.level(s.state)[-1], last)
+        ok, rel = _tests(s)
+        return (s.state, s.carry, kept_level, kept_end, kept_rate, last), (ok, rel,
+                                                                           s.iterations)
+
+    init = (state, carry, jnp.zeros((slots + 1, *level.shape), level.dtype),
+            buffer(shapes.end), buffer(shapes.rate), jnp.zeros(level.shape[1:], level.dtype))
+    (state, _, kept_level, kept_end, kept_rate, last), out = jax.lax.scan(body, init,
+                                                                          (js, slot))
+    return state, kept_level, kept_end, kept_rate, last, out
+
+
+def _kept_levels(levels) -> str:
+    if levels.size <= 4:
+        return ", ".join(str(int(j)) for j in levels)
+    return f"{int(levels[0])}, {int(levels[1])}, ..., {int(levels[-1])}"
+
+
+def march(stepper: Stepper, plan, first, second, sides, *, chunk: int,
+          node_of=lambda j, a: (j, a), level_name: str = "level", on_chunk=None,
+          resume=None, save_every: int = 1) -> History:
+    """Run ``stepper`` over ``plan.grid.N`` steps from the levels ``first``, ``second``
+    (``(A+1, ...)``, checked by the caller) with the side values ``sides`` (module
+    docstring).
+
+    ``node_of`` maps march-frame nodes ``(j, a)`` to the caller's frame for the failure
+    report, ``level_name`` names the levels in it (``"slice"`` for a space march).
+    ``on_chunk(report)`` is called after each chunk with the stepper's checkpoint;
+    ``resume``: a checkpoint of this march to continue from (refused by the stepper's
+    :meth:`~msvi.solvers.stepper.Stepper.check_resume` if it is not one), with the fields of
+    a :class:`~msvi.lie.march_state.MarchState`: ``level``, the levels ``g``, the rates
+    ``xi``, the per-step ``residual`` and ``iterations`` and the stepper's state ``carried``
+    (:meth:`~msvi.solvers.stepper.Stepper.restored`). ``save_every = s``
+    keeps the levels ``0, s, 2s, ..., N`` only (not with ``on_chunk`` or ``resume``, whose
+    reports hold the whole history)."""
+    if save_every > 1:
+        if on_chunk is not None or resume is not None:
+            raise ValueError(f"save_every={save_every}: on_chunk and resume need every level "
+                             f"(their states hold the whole history); use save_every=1")
+        return _march_saving(stepper, plan, first, second, sides, chunk, int(save_every),
+                             node_of, level_name)
+    N = plan.grid.N
+    first, second = np.asarray(first), np.asarray(second)
+    field = np.empty((N + 1, *first.shape))
+    field[0], field[1] = first, second
+    residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
+    state, rate0 = _init(stepper, plan, jnp.asarray(first), jnp.asarray(second))
+    rates = None
+    if rate0 is not None:
+        rates = np.empty((N, *rate0.shape))
+        rates[0] = rate0
+    chunk = max(1, min(int(chunk), N - 1))
+    start_step = 1
+    if resume is not None:
+        stepper.check_resume(plan, resume, first, second)
+        level = resume.level
+        field[: level + 1] = resume.g
+        if rates is not None:
+            rates[:level] = resume.xi
+        residual[: level - 1], iterations[: level - 1] = resume.residual, resume.iterations
+        state = stepper.restored(resume.carried)
+        start_step = level
+    for start in range(start_step, N, chunk):
+        begin = state
+        js = np.arange(start, start + chunk)
+        state, out = run_chunk(stepper, plan, state, js, sides)
+        count = min(chunk, N - start)
+        nxt, end, rate, ok, rel, its = (None if x is None else np.asarray(x)[:count]
+                                        for x in out)
+        failed = np.flatnonzero(~ok)
+        good = count if failed.size == 0 else int(failed[0])
+        # step `start + i` corrects the last node of its level j and produces level j + 1
+        field[start + 1 : start + 1 + good] = nxt[:good]
+        if end is not None:
+            field[start : start + good, -1] = end[:good]
+        if rates is not None:
+            rates[start : start + good] = rate[:good]
+        residual[start - 1 : start - 1 + good] = rel[:good]
+        iterations[start - 1 : start - 1 + good] = its[:good]
+        if failed.size:
+            j = start + good
+            a = _failed_node(stepper, plan, begin, js, sides, good)
+            raise march_failure(node_of(j, a), float(rel[good]), int(its[good]), plan.rtol,
+                                level_name, field[: j + 1].copy())
+        level = start + count
+        if on_chunk is not None:
+            carried = state
+            if count < chunk:   # the last chunk ran past N: the state of level N, rebuilt
+                rebuilt = stepper.rebuilt(plan, jnp.asarray(field[level - 1]),
+                                          jnp.asarray(field[level]),
+                                          None if rates is None else
+                                          jnp.asarray(rates[level - 1]))
+                carried = state if rebuilt is None else rebuilt
+            on_chunk(stepper.checkpoint(plan, level, field[: level + 1],
+                                        None if rates is None else rates[:level],
+                                        residual[: level - 1], iterations[: level - 1],
+                                        carried))
+        if count < chunk:
+            break
+    last = stepper.last_node(plan, field[N - 1], field[N])
+    if last is not None:
+        field[N, -1] = last
+    return History(field, rates, residual, iterations)
+
+
+def _march_saving(stepper: Stepper, plan, first, second, sides, chunk: int, s: int,
+                  node_of, level_name: str) -> History:
+    """:func:`march` keeping the levels ``j = 0, s, 2s, ..., N`` only, with the rates of each
+    kept ``j < N``. The steps are those of the full march (the same operations: the kept
+    levels are the full march's, bit for bit); the other levels stay in the compiled loop."""
+    N = plan.grid.N
+    first = np.asarray(first)
+    levels = np.unique(np.append(np.arange(0, N + 1, s), N))
+    field = np.empty((levels.size, *first.shape))
+    residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
+    state, rate0 = _init(stepper, plan, jnp.asarray(first), jnp.asarray(second))
+    rates = None
+    if rate0 is not None:
+        rates = np.empty((levels.size - 1, *rate0.shape))
+        rates[0] = rate0
+    field[0] = first
+    chunk = max(1, min(int(chunk), N - 1))
+    slots = -(-chunk // s) + 1
+    for start in range(1, N, chunk):
+        js = np.arange(start, start + chunk)
+        # level j < N is kept by step j (with its last node corrected by that step, as the
+        # full history has it); level N by the step N of a last chunk that runs past N
+        keep = ((js % s == 0) & (js < N)) | (js == N)
+        slot = np.where(keep, np.cumsum(keep) - 1, -1)
+        begin = state
+        state, kept_level, kept_end, kept_rate, last, out = _chunk_saving(
+            stepper, plan, slots, state, js, slot, sides)
+        count = min(chunk, N - start)
+        ok, rel, its = (np.asarray(x)[:count] for x in out)
+        failed = np.flatnonzero(~ok)
+        good = count if failed.size == 0 else int(failed[0])
+        residual[start - 1 : start - 1 + good] = rel[:good]
+        iterations[start - 1 : start - 1 + good] = its[:good]
+        # the levels j of the steps that passed, and level N after the last of them
+        done = keep & (js <= start + good) & ((js < start + good) | (js == N))
+        if done.any():
+            rows = np.searchsorted(levels, js[done])
+            field[rows] = np.asarray(kept_level)[slot[done]]
+            below = js[done] < N
+            if kept_end is not None:
+                field[rows[below], -1] = np.asarray(kept_end)[slot[done][below]]
+            if rates is not None:
+                rates[rows[below]] = np.asarray(kept_rate)[slot[done][below]]
+        if start + count == N and failed.size == 0:
+            field[-1, -1] = np.asarray(last)
+        if failed.size:
+            j = start + good
+            a = _failed_node(stepper, plan, begin, js, sides, good)
+            kept = levels[levels < j]
+            raise march_failure(node_of(j, a), float(rel[good]), int(its[good]), plan.rtol,
+                                level_name, field[: kept.size].copy(),
+                                kept=f"the {level_name}s {_kept_levels(kept)} "
+                                     f"(save_every = {s})")
+        if count < chunk:
+            break
+    if (N - 1) % chunk == 0:
+        # the last chunk ended with step N - 1: level N is the state's
+        field[-1, :-1] = np.asarray(stepper.level(state))[:-1]
+    return History(field, rates, residual, iterations, levels)
+
+
+def flow(stepper: Stepper, plan, first, second, sides):
+    """The whole march as one JAX function: ``(field (N+1, A+1, ...), rates (N, ...) or None,
+    converged, residual)``, the steps of :func:`march` (the last node of each level as its
+    step corrects it), each self-contained (nothing carried within a chunk). Differentiable
+    in every input and in the plan's data (the local solves by the implicit function
+    theorem); to be called inside ``jit``."""
+    N = plan.grid.N
+    state, rate0 = stepper.init(plan, first, second)
+
+    @jax.checkpoint     # reverse mode recomputes a step instead of storing its intermediates
+    def body(state, j):
+        s = stepper.step(plan, state, j, sides)
+        ok, rel = _tests(s)
+        return s.state, (stepper.level(s.state), s.end, s.rate, ok, rel)
+
+    _, (nxt, end, rate, ok, rel) = jax.lax.scan(body, state, jnp.arange(1, N))
+    field = jnp.concatenate([first[None], second[None], nxt], axis=0)
+    if end is not None:
+        field = field.at[1:N, -1].set(end)
+    last = stepper.last_node(plan, field[N - 1], field[N])
+    if last is not None:
+        field = field.at[N, -1].set(last)
+    rates = None if rate is None else jnp.concatenate([rate0[None], rate], axis=0)
+    return field, rates, jnp.all(ok), jnp.max(rel)
