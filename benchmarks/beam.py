@@ -15,7 +15,7 @@ dominate at small A. The table gives it in µs per step and per element-step, an
 squares fit ``t(A) = t_0 + b A`` per local solve with the largest relative deviation of the
 measurements from it: throughput grows linearly in A when the fit holds and ``t_0`` is small
 beside ``b A``. The columns "alone" time the compiled chunks of the march by themselves (from
-the same first levels, ``msvi.lie.marching._run_chunk``, an internal function), without
+the same first levels, ``msvi.solvers.driver.run_chunk``), without
 returning the history: the difference to the whole call is the cost of storing every level,
 ``(A+1) x 16`` doubles of ``g`` and ``A x 6`` of ``ξ`` per step, which grows with A too but
 leaves the caches at a few hundred elements.
@@ -48,21 +48,26 @@ def step_alone(case, closed: bool, repeat: int, chunks: int = 4) -> float:
     import jax
     import jax.numpy as jnp
 
-    from msvi.lie.marching import _initial_state, _Plan, _run_chunk, _side_values
+    from msvi.lie.march_data import side_values
+    from msvi.lie.triangle_step import TrianglePlan, initial_state, stepper_for
     from msvi.solvers.boundary import Natural, as_condition
+    from msvi.solvers.driver import run_chunk
 
     lag, grid = case.beam.lagrangian, case.grid
     g0, g1 = (jnp.asarray(x) for x in case.data(grid))
     left, right = (as_condition(v, k) for v, k in zip(case.sides, ("a=0", "a=A")))
-    plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), 1e-12, 25,
-                 closed)
-    lv = jnp.asarray(_side_values(lag, grid, left, "first"))
-    rv = jnp.asarray(_side_values(lag, grid, right, "last"))
+    plan = TrianglePlan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), 1e-12,
+                        25, closed)
+    stepper = stepper_for(plan)
+    sides = (jnp.asarray(side_values(lag, grid, left, "first")),
+             jnp.asarray(side_values(lag, grid, right, "last")))
+    init = jax.jit(initial_state)
 
     def run():
-        state, _ = _initial_state(plan, g0, g1)
+        state, _ = init(plan, g0, g1)
         for k in range(chunks):
-            state, out = _run_chunk(plan, state, np.arange(1 + 256 * k, 1 + 256 * (k + 1)), lv, rv)
+            state, out = run_chunk(stepper, plan, state,
+                                   np.arange(1 + 256 * k, 1 + 256 * (k + 1)), sides)
         jax.block_until_ready((state, out))
 
     return 1e6 * best(run, repeat) / (256 * chunks)

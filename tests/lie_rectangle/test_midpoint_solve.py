@@ -12,7 +12,7 @@ import pytest
 import msvi  # noqa: F401
 from msvi import Grid, NewtonError
 from msvi.lie import lie_time_stepping
-from msvi.lie import rectangle_marching as rm
+from msvi.lie import rectangle_step as rm
 from msvi.models.beam.scenarios import SPECS, build
 from msvi.solvers import cyclic_reduction
 from msvi.solvers.banded import block_tridiagonal_dense, chord_banded, newton_banded
@@ -172,7 +172,7 @@ def absolute_element_step(plan, state, rtol):
     forward-mode Jacobian: the previous form of the banded level solve (natural sides)."""
     lag, grid = plan.lagrangian, plan.grid
     g = state.g
-    eta_low = rm._strains(lag, g, grid.ds)
+    eta_low = rm.level_strains(lag, g, grid.ds)
 
     def equation(z):
         high = rm._advance(lag, g, z, grid.dt)
@@ -182,7 +182,7 @@ def absolute_element_step(plan, state, rtol):
     res = newton_banded(equation, state.xi_prev, rtol, plan.max_iter)
     high = rm._advance(lag, g, res.z, grid.dt)
     _, _, up, up_scale = rm._strip(plan, g, high, res.z, eta_low)
-    return rm._State(high, res.z, up, up_scale), res, equation
+    return rm.RectangleState(high, res.z, up, up_scale), res, equation
 
 
 def test_free_beam_level_at_160_elements_converges_at_rtol_1e_12():
@@ -197,7 +197,7 @@ def test_free_beam_level_at_160_elements_converges_at_rtol_1e_12():
     sol = lie_time_stepping(lag, grid, g0, g1)            # rtol = 1e-12
     assert float(np.max(sol.residual)) <= 1e-12
 
-    plan = rm._Plan(lag, grid, True, True, 1e-11, 25)
+    plan = rm.RectanglePlan(lag, grid, True, True, 1e-11, 25)
     state = rm._initial_state(plan, jnp.asarray(g0), jnp.asarray(g1))
     step = jax.jit(lambda s: absolute_element_step(plan, s, 1e-11)[:2])
     for j in range(1, steps):

@@ -18,7 +18,7 @@ import pytest
 import msvi  # noqa: F401
 from msvi import Grid
 from msvi.lie import lie_time_stepping
-from msvi.lie import rectangle_marching as rm
+from msvi.lie import rectangle_step as rm
 from msvi.models.beam import Beam, CrossSection, Material, advance, straight
 from msvi.models.beam.vibration import default_time_step
 from msvi.solvers.banded import block_row_sums, block_tridiagonal_dense, chord_banded, row_test
@@ -43,7 +43,7 @@ def cantilever(A, factor, N=3):
 
 def first_level(beam, grid, g0, g1, rtol=1e-12):
     lag = beam.lagrangian
-    plan = rm._Plan(lag, grid, False, True, rtol, 25)
+    plan = rm.RectanglePlan(lag, grid, False, True, rtol, 25)
     state = rm._initial_state(plan, jnp.asarray(g0), jnp.asarray(g1))
     g, group, tau = state.g, lag.group, lag.retraction
     target_xi = tau.tau_inv(group.compose(group.inverse(g), g.at[0].set(g0[0]))) / grid.dt

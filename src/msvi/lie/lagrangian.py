@@ -68,8 +68,9 @@ class LieLagrangian(OnGroup):
         name: a label.
         closed_form_step: optionally, the time step of the triangle march (4.7) for this
             density with its local solve written out (e.g.
-            :class:`msvi.models.beam.cayley_step.CayleyBeamStep`): a callable with the
-            contract of ``msvi.lie.marching._step``, used by
+            :class:`msvi.models.beam.cayley_step.CayleyBeamStep`): a value with the
+            public contract of a closed-form triangle step
+            (:class:`~msvi.lie.triangle_step.ClosedFormTriangleStepper`), used by
             :func:`~msvi.lie.marching.lie_time_stepping` with ``closed_form=True``. It must
             solve the same equations as the generic step, and compare equal to every step
             built the same way (it is part of the key of the compiled march).

@@ -103,8 +103,9 @@ class LieRectangleLagrangian(OnGroup):
             ``l`` takes them last, ``lagrangian(g, xi, eta, params)``.
         closed_form_step: optionally, the time step of the trapezoidal rectangle march for
             this density with its local solve written out (e.g.
-            :class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`): a callable
-            with the contract of ``msvi.lie.rectangle_marching._step``, used by
+            :class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`): a value
+            with the public contract of a closed-form rectangle step
+            (:class:`~msvi.lie.rectangle_step.ClosedFormRectangleStepper`), used by
             :func:`~msvi.lie.rectangle_marching.rectangle_time_stepping` with
             ``closed_form=True``. It must solve the same rows as the generic step; only the
             trapezoidal quadrature takes one.

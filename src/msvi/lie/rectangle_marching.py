@@ -1,45 +1,13 @@
-r"""Time and space stepping of the rectangle cells on a Lie group: one level per step.
+"""Time and space stepping of the rectangle cells on a Lie group: one level per step.
 
-At step ``j`` the level ``g^j`` is known, with the partials ``T^{10}, T^{11}`` of the cells of
-strip ``j-1`` (carried from the previous step, computed once at the velocities it solved for,
-so that the same values enter both rows they belong to and the momentum balance telescopes).
-The unknowns are the velocities of the whole next strip, ``ξ_a = ξ_a^j``, ``a = 0..A``, with
-
-    g_a^{j+1} = g_a^j τ(Δt ξ_a)      (rotation block returned to SO(3) by one Newton-Schulz
-                                      step R (3I - RᵀR)/2, as in the triangle march),
-
-and the equations are the rows of level ``j`` (:mod:`msvi.lie.rectangle`)
-
-    R_a^j = T^{00}(□_a^j) + T^{01}(□_{a-1}^j) + [T^{10}(□_a^{j-1}) + T^{11}(□_{a-1}^{j-1})] = 0,
-
-natural at ``a = 0`` (no ``□_{-1}``) and ``a = A`` (no ``□_A``): the zero-traction conditions of
-the rectangle, which involve the unknowns of the new level (unlike the triangle's (4.8), no
-correction of ``g^j`` is needed). On a prescribed side the row is replaced by
-``ξ_a = τ^{-1}((g_a^j)^{-1} b_a^{j+1})/Δt`` and ``g_a^{j+1} = b_a^{j+1}`` exactly. ``T^{00}(□_a^j)``
-depends on ``ξ_a, ξ_{a+1}`` (through ``ξ_0, ξ_1`` and the strain ``η_1`` of the new level), so
-``R_a^j`` involves ``ξ_{a-1}, ξ_a, ξ_{a+1}``: a block-tridiagonal nonlinear system (``dim x dim``
-blocks), solved by the chord iteration :func:`msvi.solvers.banded.chord_banded` (the blocks
-from forward-mode derivatives of each cell, factored by cyclic reduction at the first step of
-each chunk and carried from step to step, refreshed when the contraction slows; the new
-strains from relative elements, see :func:`_banded_cells`; the test's floor includes the
-rounding of the new strain, see :func:`_banded_functions`). The first guess is the previous
-strip's velocity.
-
-For the trapezoidal cells of a *split* density (``∂²l/∂ξ∂η = 0``, every model here) the system
-is block diagonal: ``T^{00}(□_a^j)`` contains ``ξ_a`` only through ``μ_0`` (the corners
-``(0,0), (1,0)`` of the edge ``ξ_0``), ``λ_0`` is that of the known level, and likewise for
-``T^{01}(□_{a-1}^j)``; the strain of the new level enters only the rows of level ``j+1``. The
-trapezoidal rule is then explicit in the stiffness (Störmer-Verlet in time, with the CFL
-condition of the triangle) and the level is solved node by node by
-:func:`msvi.solvers.newton.newton_blocks`, as the triangle march does (or, with
-``closed_form=True``, by the density's own ``closed_form_step``: for the beam with the Cayley
-map, :class:`~msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`). The midpoint
-rule averages the velocities of neighbouring nodes and the strains of the two levels: a
-genuinely banded, implicit step.
+The step is :mod:`msvi.lie.rectangle_step`'s (the trapezoidal and midpoint cells, one
+banded or node-by-node solve per level, or a density's closed-form step); the loop (chunks,
+progress, checkpoints and ``resume``, failure reports) is the driver's,
+:mod:`msvi.solvers.driver`.
 
 Space stepping is the same march for the transposed density and field (``t <-> s``,
-``ξ <-> η``, :meth:`LieRectangleLagrangian.transposed`); its natural sides ``j = 0, N`` are
-the zero-momentum rows of the rectangle.
+``ξ <-> η``, :meth:`~msvi.lie.rectangle.LieRectangleLagrangian.transposed`); its natural
+sides ``j = 0, N`` are the zero-momentum rows of the rectangle.
 
 A failed level solve raises :class:`~msvi.NewtonError` naming the node ``(j, a)`` of the row
 with the largest residual and keeping the levels (slices) computed before the failed step.
@@ -47,530 +15,37 @@ with the largest residual and keeping the levels (slices) computed before the fa
 
 from __future__ import annotations
 
-import dataclasses
-from typing import NamedTuple
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import NewtonError, march_failure
+from ..errors import NewtonError
 from ..grid import Grid
-from ..pytree import register
-from ..solvers.banded import (
-    _EPS,
-    ChordJacobian,
-    block_tridiagonal_solve,
-    chord_banded,
-    chord_jacobian_shape,
-)
+from ..solvers import driver
 from ..solvers.boundary import Natural, as_condition
-from ..solvers.newton import newton_blocks
 from ..solvers.solution import Solution
-from .marching import (
-    MarchState,
-    _orthonormalize,
-    _side_values,
-    check_march_data,
-    check_resume_arrays,
-    evolution,
-)
+from .march_data import check_march_data, side_values
 from .rectangle import LieRectangleLagrangian
+from .rectangle_march_state import RectangleMarchState
+from .rectangle_step import RectanglePlan, stepper_for
 
 __all__ = ["RectangleMarchState", "evolve", "flow", "rectangle_space_stepping",
            "rectangle_time_evolution", "rectangle_time_stepping"]
 
 
-@dataclasses.dataclass(frozen=True)
-class _Plan:
-    lagrangian: LieRectangleLagrangian
-    grid: Grid
-    left_natural: bool
-    right_natural: bool
-    rtol: float
-    max_iter: int
-    closed_form: bool = False
-
-    @property
-    def local(self) -> bool:
-        """Trapezoidal cells of a split density: every row of a level involves its own node's
-        velocity only, so the level is solved node by node (block-diagonal Newton)."""
-        return self.lagrangian.quadrature == "trapezoidal" and self.lagrangian.split
-
-
-register(_Plan, data=("lagrangian", "grid"),
-         static=("left_natural", "right_natural", "rtol", "max_iter", "closed_form"))
-
-
-class _State(NamedTuple):
-    g: jax.Array            # (A+1, n, n)  level j
-    xi_prev: jax.Array      # (A+1, dim)   ξ^{j-1}
-    known: jax.Array        # (A+1, dim)   T^{10}(□_a^{j-1}) + T^{11}(□_{a-1}^{j-1})
-    known_scale: jax.Array  # (A+1, dim)   the magnitudes of those terms
-
-
-_CARRIED = ("g_cur", "xi_prev", "known", "known_scale")   # the fields of _State, saved as
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class RectangleMarchState(MarchState):
-    """Where a rectangle march stands after a chunk of steps: a
-    :class:`~msvi.lie.marching.MarchState` (``level``, ``g``, ``residual``, ``iterations``,
-    ``arrays()`` / ``from_arrays()``, as for the triangle) with the rectangle's own data.
-
-    ``xi``: ``(level, A+1, dim)``, the velocities of every time edge solved for; ``carried``:
-    ``(g^level, ξ^{level-1}, K, |K|)`` with ``K_a = T^{10}(□_a^{level-1}) +
-    T^{11}(□_{a-1}^{level-1})`` the partials of the last strip that enter the rows of level
-    ``level`` (computed once, at the velocities solved for: that is what makes the momentum
-    balance telescope) and ``|K|`` the magnitudes of their terms; ``quadrature``:
-    ``"trapezoidal"`` or ``"midpoint"``; ``direction``: ``"time"`` or ``"space"`` (a space
-    march's state is that of the transposed march: ``level`` is the slice ``a`` reached, ``g``
-    is indexed ``[a, j]``). ``resume=state`` continues the march with the very operations an
-    uninterrupted run performs, so it ends bit for bit where that run ends.
-    """
-
-    quadrature: str = "trapezoidal"
-    direction: str = "time"
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """Named arrays (``numpy.savez``), with ``cell = "rectangle"``; inverse of
-        :meth:`from_arrays`."""
-        return {"level": np.asarray(self.level), "g": self.g, "xi": self.xi,
-                "residual": self.residual, "iterations": self.iterations,
-                "cell": np.asarray("rectangle"), "quadrature": np.asarray(self.quadrature),
-                "direction": np.asarray(self.direction),
-                **{k: v for k, v in zip(_CARRIED, self.carried, strict=True)}}
-
-    @classmethod
-    def from_arrays(cls, arrays) -> RectangleMarchState:
-        try:
-            if str(arrays["cell"]) != "rectangle":
-                raise ValueError(f"not a rectangle march state: cell = {str(arrays['cell'])!r}")
-            return cls(int(arrays["level"]), np.asarray(arrays["g"]), np.asarray(arrays["xi"]),
-                       np.asarray(arrays["residual"]), np.asarray(arrays["iterations"]),
-                       tuple(np.asarray(arrays[k]) for k in _CARRIED),
-                       str(arrays["quadrature"]), str(arrays["direction"]))
-        except KeyError as exc:
-            raise ValueError(f"not a rectangle march state: the array {exc.args[0]!r} is "
-                             f"missing") from None
-
-
-def _check_resume(state, lag: LieRectangleLagrangian, grid: Grid, direction: str, g0, g1):
-    """``state`` must be a :class:`RectangleMarchState` of this march: same quadrature and
-    direction, shapes of this grid, a level in ``1..N-1`` and the given first two levels."""
-    quadrature = lag.quadrature
-    if not isinstance(state, RectangleMarchState):
-        what = ("the state of a triangle march" if isinstance(state, MarchState)
-                else f"a value of type {type(state).__name__}")
-        raise ValueError(f"resume: got {what}; a {quadrature} rectangle march resumes from the "
-                         f"RectangleMarchState its on_chunk received")
-    if state.quadrature != quadrature:
-        raise ValueError(f"resume: the state is of a {state.quadrature!r} rectangle march, "
-                         f"this march uses quadrature {quadrature!r}")
-    if state.direction != direction:
-        raise ValueError(f"resume: the state is of a {state.direction} march, this is a "
-                         f"{direction} march")
-    A, n, d = grid.A, lag.matrix_size, lag.dim
-    check_resume_arrays(state, grid, n, (A + 1, d),
-                        dict(zip(_CARRIED, [(A + 1, n, n), (A + 1, d), (A + 1, d), (A + 1, d)],
-                                 strict=True)))
-    if not (np.array_equal(state.g[0], g0) and np.array_equal(state.g[1], g1)):
-        raise ValueError("resume: the state's first two levels differ from g0, g1")
-
-
-def _strains(lag, g, ds):
-    group = lag.group
-    return lag.retraction.tau_inv(group.compose(group.inverse(g[:-1]), g[1:])) / ds
-
-
-def _place(left, right):
-    """``left`` at the rows ``a = 0..A-1`` plus ``right`` at ``a = 1..A``: ``(A+1, dim)``."""
-    pad = [(0, 1), (0, 0)]
-    return jnp.pad(left, pad) + jnp.pad(right, [(1, 0), (0, 0)])
-
-
-def _strip(plan: _Plan, low, high, xi, eta_low):
-    """The rows of the strip's cells on its lower and upper levels, with their scales."""
-    lag, grid = plan.lagrangian, plan.grid
-    eta_high = _strains(lag, high, grid.ds)
-
-    def one(g00, g10, g01, g11, x0, x1, e0, e1):
-        return lag.cell_terms((g00, g10, g01, g11), (x0, x1), (e0, e1), grid.dt, grid.ds)[:2]
-
-    T, S = jax.vmap(one)(low[:-1], high[:-1], low[1:], high[1:], xi[:-1], xi[1:], eta_low,
-                         eta_high)
-    return (_place(T[:, 0], T[:, 2]), _place(S[:, 0], S[:, 2]),
-            _place(T[:, 1], T[:, 3]), _place(S[:, 1], S[:, 3]))
-
-
-def _advance(lag, g, xi, dt):
-    return _orthonormalize(lag.group.compose(g, lag.retraction.tau(dt * xi)))
-
-
-@jax.jit
-def _initial_state(plan: _Plan, g0, g1) -> _State:
-    lag, grid = plan.lagrangian, plan.grid
-    group = lag.group
-    xi = lag.retraction.tau_inv(group.compose(group.inverse(g0), g1)) / grid.dt
-    _, _, up, up_scale = _strip(plan, g0, g1, xi, _strains(lag, g0, grid.ds))
-    return _State(g1, xi, up, up_scale)
-
-
-def _local_equation(plan: _Plan, g, eta_low, state: _State, fixed, target_xi):
-    """The rows of level ``j`` of the trapezoidal cells of a split density, node by node.
-
-    Row ``a`` is ``known_a + Σ_{c ∈ {□_a, □_{a-1}}} [d(g_a, ξ_a, η_0(c)) - μ_c(ξ_a)/Δt]
-    - λ_0(□_a)/Δs + Ad*_{τ(Δs η_0)} λ_0(□_{a-1})/Δs`` with ``μ_c(ξ) = (dτ^{-1}_{Δtξ})^T
-    (Δt Δs/4)[D_ξ l(g_a, ξ, η_0(c)) + D_ξ l(g_a τ(Δtξ), ξ, η_0(c))]`` (the corners of the time
-    edge at ``s_a``; for a split ``l`` the strain argument of ``D_ξ l`` is immaterial) and
-    ``λ_0(c)``, of the known level, computed once: the same rows as the full cell assembly,
-    without evaluating the new level's strains inside the Newton iteration."""
-    lag, grid = plan.lagrangian, plan.grid
-    group, tau, l = lag.group, lag.retraction, lag.continuous
-    dt, ds, A, d = grid.dt, grid.ds, grid.A, lag.dim
-    w = 0.25 * dt * ds
-    n = g.shape[-1]
-    zero = jnp.zeros(d)
-
-    def lam0(g0, g1, e):
-        grad = jax.grad(lambda x: l(g0, zero, x) + l(g1, zero, x))(e)
-        return tau.dtau_inv(ds * e).T @ (w * grad)
-
-    lam = jax.vmap(lam0)(g[:-1], g[1:], eta_low)                  # λ_0 of each cell
-    alam = group.coAd(tau.tau(ds * eta_low), lam)
-    level = _place(-lam / ds, alam / ds)
-    level_scale = _place(jnp.abs(lam) / ds, jnp.abs(alam) / ds)
-    a = jnp.arange(A + 1)
-    e_right = jnp.concatenate([eta_low, eta_low[-1:]])
-    e_left = jnp.concatenate([eta_low[:1], eta_low])
-    w_right = (a < A).astype(jnp.float64)
-    w_left = (a > 0).astype(jnp.float64)
-
-    def node(gn, x, er, el, wr, wl):
-        g1 = group.compose(gn, tau.tau(dt * x))
-        dtinv = tau.dtau_inv(dt * x).T
-
-        def part(e):
-            grad = jax.grad(lambda y: l(gn, y, e) + l(g1, y, e))(x)
-            mu = dtinv @ (w * grad) / dt
-            if lag.invariant:
-                return -mu, jnp.abs(mu)
-            dg = jax.grad(lambda z: l(group.compose(gn, jnp.eye(n) + group.hat(z)), x, e))(zero)
-            return w * dg - mu, w * jnp.abs(dg) + jnp.abs(mu)
-
-        vr, sr = part(er)
-        vl, sl = part(el)
-        return wr * vr + wl * vl, wr * sr + wl * sl
-
-    cells = jax.vmap(node)
-    fixed_col = fixed[:, None]
-
-    def equation(z):
-        x = jnp.where(fixed_col, target_xi, z)
-        value, size = cells(g, x, e_right, e_left, w_right, w_left)
-        rows = jnp.where(fixed_col, z - target_xi, value + level + state.known)
-        scale = jnp.where(fixed, 0.0, jnp.max(size + level_scale + state.known_scale, axis=1))
-        return rows, scale
-
-    return equation
-
-
-def _banded_cells(plan: _Plan, g):
-    """The cells of strip ``j`` as functions of the velocities ``ξ_0, ξ_1`` of their two time
-    edges, for the banded level solve: ``(lean, full, constants)``.
-
-    The strain of the new level is computed from relative elements only,
-    ``η_1 = τ^{-1}(τ(Δtξ_0)^{-1} (g_00^{-1} g_01) τ(Δtξ_1))/Δs`` (equal to
-    ``τ^{-1}(g_10^{-1} g_11)/Δs`` with ``g_1q = g_0q τ(Δtξ_q)``), so that the rows are smooth
-    functions of ``ξ`` to round-off. From the absolute elements ``g_1q``, whose translations
-    are rounded to ``ε |p|``, the rows would be a staircase of steps ``ε |p|/Δs`` in the strain
-    (the Newton correction that should follow moves ``g_1q`` by less than one unit in the last
-    place): at 160 elements of the free beam the residual then stalls near ``1.4e-12`` of its
-    terms, against ``2e-14`` from the relative elements.
-
-    ``lean(ξ_0, ξ_1, *constants) -> ((T^{00}, T^{01}), (|T^{00}|, |T^{01}|))``: the partials of
-    the cell's level-``j`` vertices, those the rows of level ``j`` need (``λ_0``, ``dτ^{-1}_{Δs
-    η_0}`` and ``Ad*_{τ(Δsη_0)}`` of the known level computed once per step);
-    ``full(ξ_0, ξ_1, *constants) -> (T, |T|)`` all four, for the partials carried to the next
-    step; ``strain(ξ_0, ξ_1, g_00^{-1} g_01) -> η_1``; ``lean_at(ξ_0, ξ_1, δ, *constants)``
-    the lean terms at the strain ``η_1 + δ`` (its derivative in ``δ`` at ``0`` is
-    ``∂T/∂η_1``, the sensitivity of the rows to the rounding of ``η_1``)."""
-    lag, grid = plan.lagrangian, plan.grid
-    group, tau = lag.group, lag.retraction
-    dt, ds = grid.dt, grid.ds
-    rel0 = group.compose(group.inverse(g[:-1]), g[1:])
-    eta0 = tau.tau_inv(rel0) / ds
-    dti0 = tau.dtau_inv(ds * eta0)
-    coad0 = jnp.swapaxes(group.Ad(tau.tau(ds * eta0)), -1, -2)     # Ad*_{τ(Δsη_0)}
-    constants = (g[:-1], g[1:], rel0, eta0, dti0, coad0)
-
-    def strain(x0, x1, r0):
-        t0, t1 = tau.tau(dt * x0), tau.tau(dt * x1)
-        return tau.tau_inv(group.compose(group.compose(group.inverse(t0), r0), t1)) / ds
-
-    def corners(x0, x1, g00, g01, r0):
-        eta1 = strain(x0, x1, r0)
-        if lag.invariant:
-            return (g00, g00, g01, g01), eta1
-        t0, t1 = tau.tau(dt * x0), tau.tau(dt * x1)
-        return (g00, group.compose(g00, t0), g01, group.compose(g01, t1)), eta1
-
-    def lean_at(x0, x1, shift, g00, g01, r0, e0, dti, coad):
-        """The lean terms with the new strain ``η_1 + shift`` (``shift = 0``: :func:`lean`)."""
-        gs, e1 = corners(x0, x1, g00, g01, r0)
-        e1 = e1 + shift
-        d_g, d_xi, d_eta = lag.partials(gs, (x0, x1), (e0, e1), dt, ds)
-        m0 = tau.dtau_inv(dt * x0).T @ d_xi[0] / dt
-        m1 = tau.dtau_inv(dt * x1).T @ d_xi[1] / dt
-        l0 = dti.T @ d_eta[0] / ds
-        al0 = coad @ l0
-        a = jnp.abs
-        return ((d_g[0] - m0 - l0, d_g[2] - m1 + al0),
-                (a(d_g[0]) + a(m0) + a(l0), a(d_g[2]) + a(m1) + a(al0)))
-
-    def lean(x0, x1, *c):
-        return lean_at(x0, x1, jnp.zeros(lag.dim), *c)
-
-    def full(x0, x1, g00, g01, r0, e0, dti, coad):
-        gs, e1 = corners(x0, x1, g00, g01, r0)
-        T, S, _, _ = lag.cell_terms(gs, (x0, x1), (e0, e1), dt, ds)
-        return T, S
-
-    return lean, full, lean_at, strain, constants
-
-
-def _banded_functions(plan: _Plan, g, known, known_scale, target_xi):
-    """``(equation, blocks, carry, noise)`` of the banded level solve at the level ``g = g^j``:
-    ``equation(z) -> (R, S)`` the rows of level ``j`` and their scales, ``blocks(z) -> (L, D,
-    U)`` their Jacobian blocks ``∂R_a/∂ξ_{a'}`` (``2 dim`` forward-mode products per cell,
-    ``T^{00}`` of cell ``a`` in row ``a``, ``T^{01}`` in row ``a + 1``), ``carry(z)`` the
-    partials ``T^{1q}`` of the strip and their magnitudes, carried to the next step.
-
-    ``noise(z)``: the rounding floor ``4 ε Σ |∂R_a/∂η_1| |η_1|`` of each component of the
-    rows (summed over the two cells of row ``a``), which the chord iteration adds to its test.
-    The new strain ``η_1`` is rounded to ``ε |η_1|`` however it is computed, and for a beam
-    ``|η_1| ≈ |E6| = 1``: the axial rows contain ``Δt EA (η̄_z - 1)/2`` per cell and are a
-    staircase in ``ξ`` with steps near ``ε Δt EA/4``, independent of the motion. For the
-    steel cantilever of docs/beam_vibration.md (``A = 20``, ``Δt ≈ 1e-6 s``) the rows then
-    stall at ``|R_a| ≈ 2e-15`` in the axial component, ``1.6e-10`` of the row's scale
-    ``S_a`` (the magnitudes of the bending terms of a small motion, ``1.3e-5``), and the
-    floor, ``2 ε Δt EA = 9.1e-15`` at an interior row, is what lets that level pass; the
-    other components are still tested against ``rtol S_a``."""
-    d = plan.lagrangian.dim
-    fixed = np.array([not plan.left_natural] + [False] * (plan.grid.A - 1)
-                     + [not plan.right_natural])
-    fixed_col = fixed[:, None]
-    free = ~fixed
-    keep_lower = free & np.roll(free, 1)
-    keep_upper = free & np.roll(free, -1)
-    lean, full, lean_at, strain, constants = _banded_cells(plan, g)
-    cells = jax.vmap(lean)
-    cell_jac = jax.vmap(jax.jacfwd(lambda x0, x1, *c: lean(x0, x1, *c)[0], argnums=(0, 1)))
-    cell_sens = jax.vmap(jax.jacfwd(lambda sh, x0, x1, *c: lean_at(x0, x1, sh, *c)[0]))
-
-    def equation(z):
-        x = jnp.where(fixed_col, target_xi, z)
-        (t0, t2), (s0, s2) = cells(x[:-1], x[1:], *constants)
-        rows = jnp.where(fixed_col, z - target_xi, _place(t0, t2) + known)
-        scale = jnp.where(fixed, 0.0, jnp.max(_place(s0, s2) + known_scale, axis=1))
-        return rows, scale
-
-    def blocks(z):
-        x = jnp.where(fixed_col, target_xi, z)
-        (j00, j01), (j20, j21) = cell_jac(x[:-1], x[1:], *constants)
-        zero = jnp.zeros((1, d, d))
-        lower = jnp.concatenate([zero, j20])
-        diag = jnp.concatenate([j00, zero]) + jnp.concatenate([zero, j21])
-        upper = jnp.concatenate([j01, zero])
-        return (jnp.where(keep_lower[:, None, None], lower, 0.0),
-                jnp.where(free[:, None, None], diag, jnp.eye(d)),
-                jnp.where(keep_upper[:, None, None], upper, 0.0))
-
-    def noise(z):
-        # the rounding floor of the rows from that of the new strain η_1 (near E6 for a beam:
-        # ε |η_1| in its axial component), 4 ε |∂R/∂η_1| |η_1|
-        x = jnp.where(fixed_col, target_xi, z)
-        k0, k2 = cell_sens(jnp.zeros((plan.grid.A, d)), x[:-1], x[1:], *constants)
-        size = jnp.abs(jax.vmap(strain)(x[:-1], x[1:], constants[2]))[:, None, :]
-        floor = 4.0 * _EPS * _place(jnp.sum(jnp.abs(k0) * size, axis=2),
-                                    jnp.sum(jnp.abs(k2) * size, axis=2))
-        return jnp.where(fixed_col, 0.0, floor)
-
-    def carry(z):
-        x = jnp.where(fixed_col, target_xi, z)
-        T, S = jax.vmap(full)(x[:-1], x[1:], *constants)
-        return _place(T[:, 1], T[:, 3]), _place(S[:, 1], S[:, 3])
-
-    return equation, blocks, carry, noise
-
-
-@jax.custom_jvp
-def _banded_solve(plan, g, known, known_scale, target_xi, guess, jacobian, refactor):
-    """The banded level solve ``(plan, g^j, known, |known|, ξ_target, guess, jacobian,
-    refactor) -> (ξ, T^{1q}, |T^{1q}|, converged, rel, iterations, jacobian)`` by
-    :func:`msvi.solvers.banded.chord_banded` (``jacobian``: the factored Jacobian of an
-    earlier step, used unless ``refactor``; the result's is the last one factored), with the
-    blocks ``∂R_a/∂ξ_{a'}`` from forward-mode derivatives of each cell (``2 dim`` products per cell,
-    ``T^{00}`` of cell ``a`` in row ``a``, ``T^{01}`` in row ``a + 1``). Derivatives, forward
-    and reverse, are those of the implicit function (``δξ = -J^{-1} ∂R/∂p δp`` at the
-    solution, a ``custom_jvp`` whose tangent solve is linear in ``δp``), as the iteration stops
-    at the tested iterate. The plan is an argument, not a closure: its steps and ``params``
-    may be traced, and are differentiated."""
-    equation, blocks, carry, noise = _banded_functions(plan, g, known, known_scale, target_xi)
-    res = chord_banded(equation, blocks, guess, plan.rtol, plan.max_iter,
-                       noise=noise(guess), jacobian=jacobian, refactor=refactor)
-    up, up_scale = carry(res.z)
-    return (res.z, up, up_scale, res.converged.astype(jnp.float64), res.residual,
-            res.iterations.astype(jnp.float64), res.jacobian)
-
-
-@_banded_solve.defjvp
-def _banded_solve_jvp(primals, tangents):
-    plan, g, known, known_scale, target_xi, *_ = primals
-    dplan, dg, dknown, dscale, dtarget, *_ = tangents
-    out = _banded_solve(*primals)
-    z = out[0]
-
-    def rows(plan, g, known, target_xi):
-        return _banded_functions(plan, g, known, known_scale, target_xi)[0](z)[0]
-
-    _, d_rows = jax.jvp(rows, (plan, g, known, target_xi), (dplan, dg, dknown, dtarget))
-    blocks = _banded_functions(plan, g, known, known_scale, target_xi)[1]
-    dz = -block_tridiagonal_solve(*blocks(z), d_rows)
-
-    def up(plan, z, g, known_scale, target_xi):
-        return _banded_functions(plan, g, known, known_scale, target_xi)[2](z)
-
-    _, (d_up, d_up_scale) = jax.jvp(up, (plan, z, g, known_scale, target_xi),
-                                    (dplan, dz, dg, dscale, dtarget))
-    # the solution does not depend on the Jacobian the iteration used
-    rest = jax.tree_util.tree_map(jnp.zeros_like, out[3:])
-    return out, (dz, d_up, d_up_scale, *rest)
-
-
-def _jacobian_placeholder(plan: _Plan, state: _State) -> ChordJacobian | None:
-    """What a chunk of the banded march carries before its first factored Jacobian: zeros of
-    its shapes (``None`` for the node-by-node solves)."""
-    if plan.local or plan.closed_form:
-        return None
-    blocks = _banded_functions(plan, state.g, state.known, state.known_scale,
-                               state.xi_prev)[1]
-    return chord_jacobian_shape(blocks, state.xi_prev)
-
-
-def _step(plan: _Plan, state: _State, j, left_vals, right_vals,
-          jacobian: ChordJacobian | None = None, refactor=True):
-    """One step: ``(state, ok, rel, iterations, jacobian)``. The banded solve uses
-    ``jacobian`` (the factored Jacobian of an earlier step) unless it is ``None`` or
-    ``refactor`` is true, and returns the last one factored; the node-by-node solves return
-    ``jacobian`` as given."""
-    if plan.closed_form:
-        return (*plan.lagrangian.closed_form_step(plan, state, j, left_vals, right_vals),
-                jacobian)
-    lag, grid = plan.lagrangian, plan.grid
-    group, tau = lag.group, lag.retraction
-    dt, A = grid.dt, grid.A
-    g = state.g
-    eta_low = _strains(lag, g, grid.ds)
-    fixed = jnp.array([not plan.left_natural] + [False] * (A - 1) + [not plan.right_natural])
-    target_g = g.at[0].set(left_vals[j + 1]).at[A].set(right_vals[j + 1])
-    target_xi = tau.tau_inv(group.compose(group.inverse(g), target_g)) / dt
-    fixed_col, fixed_mat = fixed[:, None], fixed[:, None, None]
-
-    def level(xi):
-        xi = jnp.where(fixed_col, target_xi, xi)
-        return xi, jnp.where(fixed_mat, target_g, _advance(lag, g, xi, dt))
-
-    guess = jnp.where(fixed_col, target_xi, state.xi_prev)
-    if not plan.local:
-        z, up, up_scale, converged, residual, iterations, jacobian = _banded_solve(
-            plan, g, state.known, state.known_scale, target_xi, guess, jacobian, refactor)
-        xi, high = level(z)
-        ok = (converged > 0.5) | fixed
-        rel = jnp.where(fixed, 0.0, residual)
-        return (_State(high, xi, up, up_scale), ok, rel, iterations.astype(jnp.int64),
-                jacobian)
-    local = _local_equation(plan, g, eta_low, state, fixed, target_xi)
-    res = newton_blocks(local, guess, plan.rtol, plan.max_iter)
-    xi, high = level(res.z)
-    _, _, up, up_scale = _strip(plan, g, high, xi, eta_low)
-    ok = res.converged | fixed
-    rel = jnp.where(fixed, 0.0, res.residual)
-    return _State(high, xi, up, up_scale), ok, rel, res.iterations, jacobian
-
-
-@jax.jit
-def _run_chunk(plan: _Plan, state: _State, js, left_vals, right_vals):
-    """The steps ``js`` of a chunk. The banded solve factors its Jacobian at the chunk's first
-    step and then only when the chord iteration slows (see
-    :func:`msvi.solvers.banded.chord_banded`), carrying it from step to step; a march resumed
-    at a chunk's end starts the next chunk as the uninterrupted march does."""
-    def body(carry, j):
-        state, jacobian = carry
-        new, ok, rel, its, jacobian = _step(plan, state, j, left_vals, right_vals, jacobian,
-                                            refactor=j == js[0])
-        return (new, jacobian), (new.g, new.xi_prev, jnp.all(ok), rel, its)
-
-    (state, _), out = jax.lax.scan(body, (state, _jacobian_placeholder(plan, state)), js)
-    return state, out
-
-
 def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
-           node_of, level_name, on_chunk=None, resume: RectangleMarchState | None = None,
-           direction: str = "time", closed_form: bool = False):
-    n = lag.matrix_size
+           level_name: str, node_of=lambda j, a: (j, a), on_chunk=None,
+           resume: RectangleMarchState | None = None, direction: str = "time",
+           closed_form: bool = False) -> driver.History:
+    """The checked data, the plan and the driver's march."""
     g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
-    if resume is not None:
-        _check_resume(resume, lag, grid, direction, g0, g1)
-    plan = _Plan(lag, grid, isinstance(left, Natural), isinstance(right, Natural), float(rtol),
-                 int(max_iter), bool(closed_form))
-    lv = jnp.asarray(_side_values(lag, grid, left, "first"))
-    rv = jnp.asarray(_side_values(lag, grid, right, "last"))
-    N = grid.N
-    g = np.empty((N + 1, grid.A + 1, n, n))
-    g[0], g[1] = g0, g1
-    rates = np.empty((N, grid.A + 1, lag.dim))
-    residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
-    state = _initial_state(plan, jnp.asarray(g0), jnp.asarray(g1))
-    rates[0] = np.asarray(state.xi_prev)
-    chunk = max(1, min(int(chunk), N - 1))
-    first = 1
-    if resume is not None:
-        level = resume.level
-        g[: level + 1], rates[:level] = resume.g, resume.xi
-        residual[: level - 1], iterations[: level - 1] = resume.residual, resume.iterations
-        state = _State(*(jnp.asarray(x, dtype=jnp.float64) for x in resume.carried))
-        first = level
-    for start in range(first, N, chunk):
-        state, out = _run_chunk(plan, state, np.arange(start, start + chunk), lv, rv)
-        count = min(chunk, N - start)
-        nxt, xi, ok, rel, its = (np.asarray(x[:count]) for x in out)
-        failed = np.flatnonzero(~ok)
-        good = count if failed.size == 0 else int(failed[0])
-        g[start + 1 : start + 1 + good] = nxt[:good]
-        rates[start : start + good] = xi[:good]
-        residual[start - 1 : start - 1 + good] = rel[:good].max(axis=1)
-        iterations[start - 1 : start - 1 + good] = its[:good]
-        if failed.size:
-            j = start + good
-            bad = rel[good]
-            a = int(np.argmax(np.where(np.isfinite(bad), bad, np.inf)))
-            raise march_failure(node_of(j, a), float(bad[a]), int(its[good]), rtol, level_name,
-                                g[: j + 1].copy())
-        if on_chunk is not None:
-            level = start + count
-            carried = state
-            if count < chunk:   # the last chunk: the scan ran past N; the state of level N
-                carried = _initial_state(plan, jnp.asarray(g[level - 1]),
-                                         jnp.asarray(g[level]))._replace(
-                                             xi_prev=jnp.asarray(rates[level - 1]))
-            on_chunk(RectangleMarchState(level, g[: level + 1], rates[:level],
-                                         residual[: level - 1], iterations[: level - 1],
-                                         tuple(np.asarray(x) for x in carried), lag.quadrature,
-                                         direction))
-        if count < chunk:
-            break
-    return g, residual, iterations, rates
+    plan = RectanglePlan(lag, grid, isinstance(left, Natural), isinstance(right, Natural),
+                         float(rtol), int(max_iter), bool(closed_form))
+    sides = (jnp.asarray(side_values(lag, grid, left, "first")),
+             jnp.asarray(side_values(lag, grid, right, "last")))
+    return driver.march(stepper_for(plan, direction), plan, g0, g1, sides, chunk=chunk,
+                        node_of=node_of, level_name=level_name, on_chunk=on_chunk,
+                        resume=resume)
 
 
 def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,
@@ -590,20 +65,20 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
     A state of another quadrature, direction or grid, or with other first levels, is refused
     with a ``ValueError``.
 
-    ``closed_form=True``: use the density's ``closed_form_step``, the same rows with the local
-    solve written out (the beam's trapezoidal cells with the Cayley map:
+    ``closed_form=True``: use the density's ``closed_form_step`` (its contract:
+    :class:`~msvi.lie.rectangle_step.ClosedFormRectangleStepper`), the same rows with the
+    local solve written out (the beam's trapezoidal cells with the Cayley map:
     :class:`~msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`); the levels agree
     with the generic solve to its tolerance. A ``ValueError`` for a density without one."""
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
                          f"closed_form_step (the beam's trapezoidal rectangles with the Cayley "
                          f"map have one); use closed_form=False")
-    g, res, its, xi = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
-                             as_condition(right, "a=A"), rtol, max_iter, chunk,
-                             node_of=lambda j, a: (j, a), level_name="level", on_chunk=on_chunk,
-                             resume=resume, direction="time", closed_form=closed_form)
-    return Solution(g, grid, f"lie time stepping ({lagrangian.quadrature} rectangles)", res, its,
-                    info={"xi": xi})
+    out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"), as_condition(right, "a=A"),
+                 rtol, max_iter, chunk, "level", on_chunk=on_chunk, resume=resume,
+                 direction="time", closed_form=closed_form)
+    return Solution(out.field, grid, f"lie time stepping ({lagrangian.quadrature} rectangles)",
+                    out.residual, out.iterations, info={"xi": out.rates})
 
 
 def rectangle_space_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,
@@ -617,29 +92,28 @@ def rectangle_space_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0,
     :class:`RectangleMarchState` of the transposed march (``direction = "space"``, ``level``
     the slice reached)."""
     try:
-        g, res, its, eta = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
-                                  as_condition(initial, "j=0"), as_condition(final, "j=N"),
-                                  rtol, max_iter, chunk, node_of=lambda a, j: (j, a),
-                                  level_name="slice", on_chunk=on_chunk, resume=resume,
-                                  direction="space")
+        out = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
+                     as_condition(initial, "j=0"), as_condition(final, "j=N"), rtol, max_iter,
+                     chunk, "slice", node_of=lambda a, j: (j, a), on_chunk=on_chunk,
+                     resume=resume, direction="space")
     except NewtonError as err:
         raise NewtonError(str(err), node=err.node, residual=err.residual,
                           iterations=err.iterations, phi=np.swapaxes(err.phi, 0, 1)) from None
-    return Solution(np.swapaxes(g, 0, 1), grid,
-                    f"lie space stepping ({lagrangian.quadrature} rectangles)", res, its,
-                    info={"eta": np.swapaxes(eta, 0, 1)})
+    return Solution(np.swapaxes(out.field, 0, 1), grid,
+                    f"lie space stepping ({lagrangian.quadrature} rectangles)", out.residual,
+                    out.iterations, info={"eta": np.swapaxes(out.rates, 0, 1)})
 
 
 def rectangle_time_evolution(lagrangian: LieRectangleLagrangian, grid: Grid, *, left="natural",
                              right="natural", rtol: float = 1e-13, max_iter: int = 25):
     """The time march as one JAX function ``(g0, g1) -> (g, xi, ok)`` (no validation, no
     chunks): :func:`flow` with validated side data, for first variations by ``jax.jvp``
-    (the derivative of the implicit solution, see :func:`_banded_solve`)."""
+    (the derivative of the implicit solution, see :mod:`msvi.lie.rectangle_step`)."""
     left, right = as_condition(left, "a=0"), as_condition(right, "a=A")
-    plan = _Plan(lagrangian, grid, isinstance(left, Natural), isinstance(right, Natural),
-                 float(rtol), int(max_iter))
-    lv = jnp.asarray(_side_values(lagrangian, grid, left, "first"))
-    rv = jnp.asarray(_side_values(lagrangian, grid, right, "last"))
+    plan = RectanglePlan(lagrangian, grid, isinstance(left, Natural),
+                         isinstance(right, Natural), float(rtol), int(max_iter))
+    lv = jnp.asarray(side_values(lagrangian, grid, left, "first"))
+    rv = jnp.asarray(side_values(lagrangian, grid, right, "last"))
 
     def evolve(g0, g1):
         g, xi, ok, _ = flow(plan, g0, g1, lv, rv)
@@ -649,21 +123,19 @@ def rectangle_time_evolution(lagrangian: LieRectangleLagrangian, grid: Grid, *, 
 
 
 @jax.jit
-def flow(plan: _Plan, g0, g1, left_vals, right_vals):
+def flow(plan: RectanglePlan, g0, g1, left_vals, right_vals):
     """The whole time march as one JAX program: ``(g^0, g^1) -> (g, ξ, converged, residual)``
     with ``g: (N+1, A+1, n, n)``, ``ξ: (N, A+1, dim)`` (every time edge); the steps of
-    :func:`_march` with the Jacobian factored at every step (no chord Jacobian carried),
+    :func:`rectangle_time_stepping` with the Jacobian factored at every step (no chord Jacobian carried),
     differentiable in every input and in the plan's data (:mod:`msvi.flows`)."""
-    state = _initial_state(plan, g0, g1)
-
-    @jax.checkpoint     # reverse mode recomputes a step instead of storing its intermediates
-    def body(state, j):
-        new, ok, rel, *_ = _step(plan, state, j, left_vals, right_vals)
-        return new, (new.g, new.xi_prev, jnp.all(ok), jnp.max(rel))
-
-    _, (gs, xis, ok, rel) = jax.lax.scan(body, state, jnp.arange(1, plan.grid.N))
-    g = jnp.concatenate([g0[None], g1[None], gs], axis=0)
-    return g, jnp.concatenate([state.xi_prev[None], xis], axis=0), jnp.all(ok), jnp.max(rel)
+    return driver.flow(stepper_for(plan), plan, g0, g1, (left_vals, right_vals))
 
 
-evolve = evolution(_Plan, flow)
+def evolve(lagrangian, grid: Grid, g0, g1, left_vals, right_vals, *, left_natural: bool,
+           right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False):
+    """:func:`flow` of the plan of these data (compiled once per static plan), the entry
+    point of :func:`msvi.flows.time_flow`. Levels ``(A+1, n, n)``, side values
+    ``(N+1, n, n)``."""
+    plan = RectanglePlan(lagrangian, grid, bool(left_natural), bool(right_natural),
+                         float(rtol), int(max_iter), bool(closed_form))
+    return flow(plan, g0, g1, left_vals, right_vals)

@@ -60,373 +60,31 @@ for (its velocity comes from the given ``g_0^{j+1}``) and is left out of the tes
 from __future__ import annotations
 
 import dataclasses
-import functools
 
-import jax
 import jax.numpy as jnp
-import numpy as np
+
+from ...lie.triangle_step import TriangleState
+from ...solvers.stepper import Step
+from .closed_form import (
+    cay,
+    cay_inv,
+    coad,
+    dcay_inv_t,
+    join,
+    local_solve,
+    matmul,
+    matvec,
+    orthonormalize,
+    rtmul,
+    rtvec,
+    shift,
+    split,
+    store,
+    stress_momenta,
+    vmax,
+)
 
 __all__ = ["BeamStep", "CayleyBeamStep", "stress_momenta"]
-
-_EPS = float(np.finfo(np.float64).eps)
-
-
-# -- 3-vectors and 3x3 matrices over the nodes ---------------------------------------------
-# A vector field is an array (3, n) and a matrix field an array (3, 3, n): the components lead,
-# the nodes run along the last axis. Every operation is then an element-wise one on rows of
-# node values (slices and products; a cross product is written component by component, as
-# rolls of the component axis are not fused into their consumers), which the compiler fuses
-# into few loops, one per materialized array; a tuple of node arrays per component costs one
-# loop per component, and the launch of a loop is a large part of the work at these sizes
-# (docs/performance.md).
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _cross(a, b):
-    return jnp.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                      a[0] * b[1] - a[1] * b[0]])
-
-
-def _matvec(M, x):
-    """``M x``."""
-    return M[:, 0] * x[0] + M[:, 1] * x[1] + M[:, 2] * x[2]
-
-
-def _rtvec(M, x):
-    """``M^T x``."""
-    return x[0] * M[0] + x[1] * M[1] + x[2] * M[2]
-
-
-def _matmul(A, B):
-    """``A B``."""
-    return (A[:, 0, None] * B[None, 0] + A[:, 1, None] * B[None, 1]
-            + A[:, 2, None] * B[None, 2])
-
-
-def _rtmul(A, B):
-    """``A^T B``."""
-    return A[0][:, None] * B[0][None] + A[1][:, None] * B[1][None] + A[2][:, None] * B[2][None]
-
-
-def _mat(rows):
-    """A nested tuple of 3 x 3 node arrays as ``(3, 3, n)``: the matrices below are written
-    entry by entry, without arithmetic on the zeros and ones of ``I`` and of cross-product
-    matrices."""
-    return jnp.stack([jnp.stack(list(r)) for r in rows])
-
-
-def _solve3(M, r):
-    """``M^{-1} r`` by the adjugate (Cramer's rule)."""
-    c0, c1, c2 = _cross(M[1], M[2]), _cross(M[2], M[0]), _cross(M[0], M[1])
-    inv_det = 1.0 / _dot(M[0], c0)
-    return inv_det * (r[0] * c0 + r[1] * c1 + r[2] * c2)
-
-
-def _orthonormalize(R):
-    """One Newton-Schulz step ``R (3I - R^T R)/2`` (as :func:`msvi.lie.marching._orthonormalize`)."""
-    S = {}
-    for k in range(3):
-        for i in range(k, 3):
-            S[k, i] = S[i, k] = R[0, k] * R[0, i] + R[1, k] * R[1, i] + R[2, k] * R[2, i]
-    T = tuple(tuple(1.5 - 0.5 * S[k, i] if k == i else -0.5 * S[k, i] for i in range(3))
-              for k in range(3))
-    return _mat(tuple(tuple(R[k, 0] * T[0][i] + R[k, 1] * T[1][i] + R[k, 2] * T[2][i]
-                            for i in range(3)) for k in range(3)))
-
-
-def _cay(w, u):
-    """``cay(w, u) = (R, p)``: ``R = I + 4/(4+|w|²)(W + W²/2)``, ``p = (I - W/2)^{-1} u``
-    (se3.cay), with ``W² = w w^T - |w|² I``."""
-    ww = _dot(w, w)
-    k = 1.0 / (4.0 + ww)
-    a = 1.0 - 2.0 * k * ww
-    h = 4.0 * k * w
-    t = 2.0 * k * w
-    W = ((None, -h[2], h[1]), (h[2], None, -h[0]), (-h[1], h[0], None))
-    R = _mat(tuple(tuple(a + t[r] * w[r] if r == i else W[r][i] + t[r] * w[i]
-                         for i in range(3)) for r in range(3)))
-    wxu = _cross(w, u)
-    return R, u + k * (2.0 * wxu + _cross(w, wxu))
-
-
-def _cay_inv(R, p):
-    """``cay^{-1}(R, p) = (vee(2 (R - R^T)/(1 + tr R)), p - ½ w × p)`` (se3.cay_inv)."""
-    k = 2.0 / (1.0 + R[0, 0] + R[1, 1] + R[2, 2])
-    w = k * jnp.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return w, p - 0.5 * _cross(w, p)
-
-
-def _dcay_inv_t(w, u, yw, yv):
-    """``(dcay^{-1}_{(w,u)})^T (y_w, y_v)`` (the transpose of se3.dcay_inv), as the products
-    of its blocks ``P = I - W/2 + w w^T/4``, ``Q = -U/2 + (u w^T - (w·u) I)/4``,
-    ``D = I - W/2`` with the vectors, in the order of the matrix form: the momentum maps of
-    the diagnostics evaluate the same form, and a march whose local equation rounds like them
-    conserves what they measure to rounding without a drift. The entries are written out with
-    the structural zeros and ones of ``I`` and ``W`` left out (``0 - x = -x``, ``1 x = x``:
-    the same values; about 7% of the step's time was the arithmetic on them)."""
-    w0, w1, w2 = w[0], w[1], w[2]
-    u0, u1, u2 = u[0], u[1], u[2]
-    h0, h1, h2 = 0.5 * w0, 0.5 * w1, 0.5 * w2
-    q01, q02, q12 = 0.25 * w0 * w1, 0.25 * w0 * w2, 0.25 * w1 * w2
-    P = ((1.0 + 0.25 * w0 * w0, h2 + q01, -h1 + q02),
-         (-h2 + q01, 1.0 + 0.25 * w1 * w1, h0 + q12),
-         (h1 + q02, -h0 + q12, 1.0 + 0.25 * w2 * w2))
-    wu = _dot(w, u)
-    g0, g1, g2 = 0.5 * u0, 0.5 * u1, 0.5 * u2
-    Q = ((0.25 * (u0 * w0 - wu), g2 + 0.25 * (u0 * w1), -g1 + 0.25 * (u0 * w2)),
-         (-g2 + 0.25 * (u1 * w0), 0.25 * (u1 * w1 - wu), g0 + 0.25 * (u1 * w2)),
-         (g1 + 0.25 * (u2 * w0), -g0 + 0.25 * (u2 * w1), 0.25 * (u2 * w2 - wu)))
-    a0, a1, a2 = yw[0], yw[1], yw[2]
-    b0, b1, b2 = yv[0], yv[1], yv[2]
-    out_w = jnp.stack([a0 * P[0][i] + a1 * P[1][i] + a2 * P[2][i]
-                       + (b0 * Q[0][i] + b1 * Q[1][i] + b2 * Q[2][i]) for i in range(3)])
-    out_v = jnp.stack([b0 + b1 * (-h2) + b2 * h1,
-                       b0 * h2 + b1 + b2 * (-h0),
-                       b0 * (-h1) + b1 * h0 + b2])
-    return out_w, out_v
-
-
-def _coad(R, p, mw, mv):
-    """``Ad*_{(R,p)} μ = (R^T (μ_w + μ_v × p), R^T μ_v)`` (se3.coAd)."""
-    return _rtvec(R, mw + _cross(mv, p)), _rtvec(R, mv)
-
-
-def _store(x):
-    """``x``, computed once and stored: each array as the sum of ``[x, 0]`` over a new leading
-    axis (exactly ``x``; ``-0`` becomes ``+0``). XLA's CPU fusion copies a cheap elementwise
-    producer into every consumer loop, so without this each component that uses a shared
-    intermediate recomputes it inside its own loop (several times the work); a reduction is not
-    duplicated, and it costs one addition per element. (The first version divided by a traced
-    ``1``, also not duplicated but a division per element, about six times an addition here:
-    the step was 4% slower.)"""
-    return jax.tree_util.tree_map(lambda y: jnp.sum(jnp.stack([y, jnp.zeros_like(y)]), axis=0), x)
-
-
-def _split(g):
-    """``g: (n, 4, 4)`` -> ``(R, r)``, ``(3, 3, n)`` and ``(3, n)``."""
-    return jnp.transpose(g[:, :3, :3], (1, 2, 0)), g[:, :3, 3].T
-
-
-def _join(R, r):
-    """``(R, r)`` -> ``g: (n, 4, 4)``."""
-    bottom = jnp.zeros((1, 4, r.shape[-1]), dtype=r.dtype).at[0, 3].set(1.0)
-    return jnp.transpose(jnp.concatenate([jnp.concatenate([R, r[:, None]], axis=1), bottom]),
-                         (2, 0, 1))
-
-
-def _shift(v):
-    """``v_{a-1}`` with zero at ``a = 0``."""
-    return jnp.concatenate([jnp.zeros_like(v[..., :1]), v[..., :-1]], axis=-1)
-
-
-def _vmax(*vs):
-    """The largest component magnitude of the vectors, per node."""
-    out = None
-    for v in vs:
-        for x in v:
-            out = jnp.abs(x) if out is None else jnp.maximum(out, jnp.abs(x))
-    return out
-
-
-def stress_momenta(R, x, stiffness, dt, ds, weight):
-    """The relative elements ``(R_rel, p_rel) = g_a^{-1} g_{a+1}`` of a level ``(R, x)``
-    (``(3, 3, n)``, ``(3, n)``), the stress momenta ``λ_a = (dcay^{-1}_{Δs η_a})^T D_η l̄`` of
-    its edges for the strain term ``weight Δt Δs Φ(η)`` (1 for the triangle, 1/2 for an edge
-    of a trapezoidal cell) and ``Ad*_{τ(Δs η_a)} λ_a``, on the edges ``a = 0..n-2``:
-    ``(R_rel, p_rel, (λ_w, λ_v), (t_w, t_v))``."""
-    Cw = jnp.asarray(stiffness[:3])[:, None]
-    Cv = jnp.asarray(stiffness[3:])[:, None]
-    e3 = jnp.asarray([0.0, 0.0, 1.0])[:, None]
-    R0, R1, x0, x1 = R[..., :-1], R[..., 1:], x[:, :-1], x[:, 1:]
-    Rrel = _rtmul(R0, R1)
-    prel = _rtvec(R0, x1 - x0)
-    ws, us = _cay_inv(Rrel, prel)
-    Rrel, prel, ws, us = _store((Rrel, prel, ws, us))
-    yw = (-weight * dt) * Cw * ws
-    yv = (-weight * dt * ds) * Cv * (us / ds - e3)
-    lw, lv = _store(_dcay_inv_t(ws, us, yw, yv))
-    return Rrel, prel, (lw, lv), _store(_coad(Rrel, prel, lw, lv))
-
-
-def _momentum(w, bv):
-    """``p(w)`` from the translational equation ``(I + W/2) p = b_v``."""
-    # b_v - q, q = (½ w × b_v - ¼ (w·b_v) w + ¼ |w|² b_v)/(1 + |w|²/4): the rounding
-    # of the denominator then touches only the small q (written as the quotient of the
-    # whole, it biases p by a relative ε that is nearly the same every step, and the
-    # momentum drifts linearly)
-    ww = 0.25 * _dot(w, w)
-    q = 0.5 * _cross(w, bv) + (-0.25 * _dot(w, bv)) * w + ww * bv
-    return _store(bv - (1.0 / (1.0 + ww)) * q)
-
-
-def _rows(dt, ds, Jw, m, kw, kv, dgv, bv, omega):
-    """``(w, u, p, μ, E_w, E_v)`` at ``ξ = (ω, p(Δt ω)/m)``: ``Δt ξ = (w, u)``, the momenta
-    ``μ(ξ) = (dcay^{-1}_{Δt ξ})^T Δt Δs J ξ`` and the rotational and translational rows of
-    ``E = μ(ξ)/Δt + k - d``, each ``(3, n)``."""
-    w = dt * omega
-    p = _momentum(w, bv)
-    u = (dt / m) * p
-    dts = dt * ds
-    mu = _store(_dcay_inv_t(w, u, dts * Jw * omega, dts * p))
-    ew = mu[0] / dt + kw
-    ev = mu[1] / dt + kv - dgv
-    return w, u, p, mu, ew, ev
-
-
-def _local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_steps):
-    """Solve the local equations ``E = μ(ξ)/Δt + k - d = 0`` of the nodes at once (the module
-    docstring): ``k = (kw, kv)``, the translational ``d = dgv`` (``g^{-1} D_g`` of the density,
-    whose rotational part is zero for the beam), all ``(3, n)``; ``scale_k``, ``scale_kw``:
-    ``(n,)``, the scales of ``k`` (with and without its translational rows); ``solved``: the
-    nodes whose iterates the test waits for. ``μ(ξ) = (dcay^{-1}_{Δt ξ})^T Δt Δs J ξ`` with
-    ``J = diag(Jw, m I)``, ``Jw: (3, 1)``, ``m`` a number.
-
-    Returns ``(w, u, μ_w, μ_v, ok, rel, iterations)``: ``Δt ξ = (w, u)`` and ``μ(ξ)``, each
-    ``(3, n)``, the test passed and the relative residual per node, and the iterations.
-
-    Derivatives (forward and reverse mode) are those of the implicit function at the root,
-    ``δω = -(∂E_w/∂ω)^{-1} δE_w`` node by node (a ``custom_jvp``; the translational rows hold
-    by the construction of ``p``), not those of the iteration; the values are the
-    iteration's."""
-    return _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved)[1:]
-
-
-@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
-def _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved):
-    """:func:`_local_solve` with the root ``ω`` first: ``(ω, w, u, μ_w, μ_v, ok, rel, its)``."""
-    grid = plan.grid
-    dt, ds = grid.dt, grid.ds
-    dts = dt * ds
-    bw = (-1.0 / ds) * kw
-    bv = (1.0 / ds) * (dgv - kv)
-    kw, kv, dgv, scale_k, scale_kw, bw, bv = _store(
-        (kw, kv, dgv, scale_k, scale_kw, bw, bv))
-    scale_k = scale_k + _vmax(dgv)
-
-    c = dt * dt / (4.0 * m)
-
-    def evaluate(omega):
-        """At ``ξ = (ω, p(Δt ω)/m)``: the rotational rows ``E_w`` of the six-component
-        equation of the generic march, ``E = μ(ξ)/Δt + k - g^{-1}D_g l̄``, with ``μ(ξ)``
-        computed from ``ξ`` (the translational rows hold by the construction of ``p``, to
-        rounding); per node, the two residuals of the test (module docstring), ``max|E|``
-        and ``max|E_w|``, with their scales; ``(w, u, μ)``; and ``p``. Newton's method drives
-        this ``E`` itself to zero, so the momenta carried to the next step are those of the
-        velocities returned and the momentum balance telescopes to rounding."""
-        w, u, p, mu, ew, ev = _rows(dt, ds, Jw, m, kw, kv, dgv, bv, omega)
-        err_w = _vmax(ew)
-        err = jnp.stack([jnp.maximum(err_w, _vmax(ev)), err_w])
-        # (the rotational rows hold (dcay^{-1})^T's coupling ½ u × y_v + ¼ (...) of the
-        # translational momentum y_v = Δt Δs p, zero in exact arithmetic for u ∥ p but not in
-        # rounding: its terms are of the size |u| |y_v|)
-        coupling = _vmax(u) * (dts * _vmax(p))
-        scale = jnp.stack([_vmax(*mu) / dt + scale_k,
-                           (_vmax(mu[0]) + coupling) / dt + scale_kw])
-        return ew, err, scale, (w, u, mu), p
-
-    def newton(omega, ew, p, exact=False):
-        """A Newton step for ``E_w(ω) = Δs F(ω)``, with the ``3 x 3`` Jacobian ``Δs dF/dω``,
-        ``F(ω) = J_ω ω + (Δt/2) ω × J_ω ω + (Δt²/4)(ω·J_ω ω) ω + (Δt²/4m)(|p|² ω - (p·ω) p)
-        - b_w``: with ``p`` held fixed, or (``exact``) with its dependence on ``ω`` too,
-        ``dp/dω = (Δt/2) (I + W/2)^{-1} P̂ = (Δt/2) (I - W/2 + w w^T/4) P̂/(1 + |w|²/4)``
-        (from ``(I + W/2) p = b_v``; ``P̂ x = p × x``)."""
-        pi = Jw * omega
-        diag = 0.25 * dt * dt * _dot(omega, pi) + c * _dot(p, p)
-        o, q = omega, pi
-        Wo = ((None, -o[2], o[1]), (o[2], None, -o[0]), (-o[1], o[0], None))
-        Wq = ((None, -q[2], q[1]), (q[2], None, -q[0]), (-q[1], q[0], None))
-        hw = 0.5 * dt * dt * omega
-        cp = c * p
-        DF = _mat(tuple(tuple(
-            (Jw[r, 0] + diag) + hw[r] * q[r] - cp[r] * p[r] if r == i else
-            0.5 * dt * (Wo[r][i] * Jw[i, 0] - Wq[r][i]) + hw[r] * q[i] - cp[r] * p[i]
-            for i in range(3)) for r in range(3)))
-        if exact:
-            w = dt * omega
-            h = 0.5 * w
-            Wh = ((None, -h[2], h[1]), (h[2], None, -h[0]), (-h[1], h[0], None))
-            P = tuple(tuple(1.0 + 0.25 * w[r] * w[r] if r == i else
-                            -Wh[r][i] + 0.25 * w[r] * w[i] for i in range(3))
-                      for r in range(3))
-            Ph = ((None, -p[2], p[1]), (p[2], None, -p[0]), (-p[1], p[0], None))
-            sc = (0.5 * dt) / (1.0 + 0.25 * _dot(w, w))
-            dp = _mat(tuple(tuple(sc * sum(P[r][l] * Ph[l][i] for l in range(3) if l != i)
-                                  for i in range(3)) for r in range(3)))
-            dp = _store(dp)
-            po = _dot(p, omega)
-            Gp = tuple(tuple(c * (2.0 * omega[r] * p[i] - po - p[r] * omega[i]) if r == i
-                             else c * (2.0 * omega[r] * p[i] - p[r] * omega[i])
-                             for i in range(3)) for r in range(3))
-            DF = DF + _mat(tuple(tuple(Gp[r][0] * dp[0, i] + Gp[r][1] * dp[1, i]
-                                       + Gp[r][2] * dp[2, i] for i in range(3))
-                                 for r in range(3)))
-        return _store(omega - _solve3(_store(DF), (1.0 / ds) * ew))
-
-    def bound(scale):
-        """The residuals allowed, ``(rtol + 8ε)`` times each scale (``8ε``: the rounding of
-        the largest terms of the rows)."""
-        return (plan.rtol + 8.0 * _EPS) * scale
-
-    def converged(err, scale):
-        return jnp.logical_or(jnp.all(err <= bound(scale), axis=0), ~solved)
-
-    # the first iterate: F without its O(Δt ω) terms and with p = b_v, a linear system
-    # (J_ω + (Δt²/4m)(|b_v|² I - b_v b_v^T)) ω = b_w; the p-terms are not small, they are
-    # of relative size Δt² m |v|²/(4 |J_ω|): 2e-3 at 1 m/s, 0.1 at the 7 m/s of the whip
-    # of benchmarks/pyelastica_cantilever.py
-    bb = c * _dot(bv, bv)
-    cb = c * bv
-    M0 = _mat(tuple(tuple((Jw[r, 0] + bb) - cb[r] * bv[r] if r == i else -(cb[r] * bv[i])
-                          for i in range(3)) for r in range(3)))
-    omega = _store(_solve3(_store(M0), bw))
-    state0 = evaluate(omega)
-    for _ in range(newton_steps):
-        omega = newton(omega, state0[0], state0[4])
-        state0 = evaluate(omega)
-
-    def cond(carry):
-        _, it, (_, err, scale, _, _) = carry
-        return jnp.logical_and(~jnp.all(converged(err, scale)), it < plan.max_iter)
-
-    def body(carry):
-        omega, it, (ew, _, _, _, p) = carry
-        omega = newton(omega, ew, p, exact=True)
-        return omega, it + 1, evaluate(omega)
-
-    omega, its, (_, err, scale, (w, u, (muw, muv)), _) = jax.lax.while_loop(
-        cond, body, (omega, jnp.asarray(newton_steps + 1), state0))
-    ok = converged(err, scale)
-    rel = jnp.max(jnp.where(err > 0, plan.rtol * err / bound(scale), 0.0), axis=0)
-    return omega, w, u, muw, muv, ok, rel, its
-
-
-@_solve_nodes.defjvp
-def _solve_nodes_jvp(newton_steps, primals, tangents):
-    """The implicit function at the root: ``∂E_w/∂ω δω = -δE_w`` at each node (``3 x 3``,
-    by the adjugate), then the outputs' tangents from ``(ω, data)``."""
-    out = _solve_nodes(newton_steps, *primals)
-    omega = out[0]
-    data, d_data = primals[:6], tangents[:6]     # plan, Jw, m, kw, kv, dgv
-
-    def outputs(omega, plan, Jw, m, kw, kv, dgv):
-        dt, ds = plan.grid.dt, plan.grid.ds
-        w, u, _, mu, ew, _ = _rows(dt, ds, Jw, m, kw, kv, dgv, (1.0 / ds) * (dgv - kv), omega)
-        return ew, (w, u, mu[0], mu[1])
-
-    def rows_at(omega):
-        return outputs(omega, *data)[0]
-
-    _, d_rows = jax.jvp(lambda *d: outputs(omega, *d)[0], data, d_data)
-    columns = [jax.jvp(rows_at, (omega,), (jnp.zeros_like(omega).at[k].set(1.0),))[1]
-               for k in range(3)]
-    d_omega = -_solve3(jnp.stack(columns, axis=1), d_rows)
-    _, (_, d_out) = jax.jvp(outputs, (omega, *data), (d_omega, *d_data))
-    ok, rel, its = out[5:]
-    flat = np.zeros(ok.shape, dtype=jax.dtypes.float0)
-    return out, (d_omega, *d_out, flat, jnp.zeros_like(rel),
-                 np.zeros(np.shape(its), dtype=jax.dtypes.float0))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -449,9 +107,8 @@ class CayleyBeamStep(BeamStep):
     """
 
     def __call__(self, plan, state, j, left_vals, right_vals):
-        """One step of the march: the same contract as ``msvi.lie.marching._step``."""
-        from ...lie.marching import _State  # the march's own state (lower layer)
-
+        """Step ``j`` of the triangle march: the contract of a closed-form triangle step,
+        :class:`msvi.lie.triangle_step.ClosedFormTriangleStepper`."""
         grid = plan.grid
         dt, ds, A = grid.dt, grid.ds, grid.A
         dts = dt * ds
@@ -459,12 +116,12 @@ class CayleyBeamStep(BeamStep):
         m = p.line_density
         Jw = p.inertia[:3, None]
 
-        R, x = _split(state.g_cur)
+        R, x = split(state.g_cur)
         if plan.right_natural:
             # (4.8) for the beam: η_{A-1} = E6, so g_A = g_{A-1} cay(Δs E6); only the last
             # segment sees the new end (the other nodes are read from the level as given)
             last = R[..., A - 1 : A]
-            R_end, x_end = _store((_orthonormalize(_store(last)),
+            R_end, x_end = store((orthonormalize(store(last)),
                                    x[:, A - 1 : A] + ds * last[:, 2]))
             R = jnp.concatenate([R[..., :A], R_end], axis=-1)
             x = jnp.concatenate([x[:, :A], x_end], axis=-1)
@@ -472,52 +129,51 @@ class CayleyBeamStep(BeamStep):
 
         # strains of the level and the stress momenta λ = (dcay^{-1}_{Δs η})^T D_η l̄
         Rrel, prel, (lw, lv), (tw, tv) = stress_momenta(R, x, p.stiffness, dt, ds, 1.0)
-        tw_b, tv_b = _shift(tw), _shift(tv)                # the a-1 term
+        tw_b, tv_b = shift(tw), shift(tv)                # the a-1 term
         m_prev = state.m_prev.T
         mw_prev, mv_prev = m_prev[:3], m_prev[3:]
         kw = -mw_prev / dt + (lw - tw_b) / ds
         kv = -mv_prev / dt + (lv - tv_b) / ds
         # the scale of k: max |m_prev|/Δt + (max |λ| + max |Ad* λ_{a-1}|)/Δs (at least the
         # generic march's component-wise sum)
-        scale_k = _vmax(mw_prev, mv_prev) / dt + (_vmax(lw, lv) + _vmax(tw_b, tv_b)) / ds
+        scale_k = vmax(mw_prev, mv_prev) / dt + (vmax(lw, lv) + vmax(tw_b, tv_b)) / ds
         # and of its rotational rows alone, which are far smaller than the translational ones
         # for a slender beam (|J_ω| << m Δs²): a relative residual of the whole equation
         # would let ω carry a relative error |E|/|E_w| times larger
-        scale_kw = _vmax(mw_prev) / dt + (_vmax(lw) + _vmax(tw_b)) / ds
+        scale_kw = vmax(mw_prev) / dt + (vmax(lw) + vmax(tw_b)) / ds
         if not plan.lagrangian.invariant:
-            dgv = (dts * m) * _rtvec(R0, p.gravity)
+            dgv = (dts * m) * rtvec(R0, p.gravity)
         else:
             dgv = jnp.zeros((3, A))
         # node 0 of a prescribed side is not solved for (its velocity comes from the given
         # g_0^{j+1} below): its iterate must not hold the iteration up
         solved = jnp.arange(A) >= (0 if plan.left_natural else 1)
-        w, u, muw, muv, ok, rel, its = _local_solve(plan, Jw, m, kw, kv, dgv, scale_k,
+        w, u, muw, muv, ok, rel, its = local_solve(plan, Jw, m, kw, kv, dgv, scale_k,
                                                     scale_kw, solved, self.newton_steps)
         if not plan.left_natural:
             # the prescribed node 0: ξ_0 from the given g_0^{j+1}, μ_0 computed from it
-            Rl, xl = _split(left_vals[j + 1][None])
+            Rl, xl = split(left_vals[j + 1][None])
             Ra, xa = R[..., :1], x[:, :1]
-            w0, u0 = _cay_inv(_rtmul(Ra, Rl), _rtvec(Ra, xl - xa))
-            mw0, mv0 = _dcay_inv_t(w0, u0, ds * Jw * w0, (ds * m) * u0)
+            w0, u0 = cay_inv(rtmul(Ra, Rl), rtvec(Ra, xl - xa))
+            mw0, mv0 = dcay_inv_t(w0, u0, ds * Jw * w0, (ds * m) * u0)
 
             def first(a, b):
                 return jnp.concatenate([a, b[:, 1:]], axis=-1)
 
             w, u, muw, muv = first(w0, w), first(u0, u), first(mw0, muw), first(mv0, muv)
             ok, rel = ok.at[0].set(True), rel.at[0].set(0.0)
-        Rc, pc = _store(_cay(w, u))
-        mw_new, mv_new = _coad(Rc, pc, muw, muv)
-        R_next, x_next = _store((_orthonormalize(_store(_matmul(R0, Rc))),
-                                   x0 + _matvec(R0, pc)))
+        Rc, pc = store(cay(w, u))
+        mw_new, mv_new = coad(Rc, pc, muw, muv)
+        R_next, x_next = store((orthonormalize(store(matmul(R0, Rc))),
+                                   x0 + matvec(R0, pc)))
         if plan.right_natural:
             Rn, xn = R_next[..., A - 1 :], x_next[:, A - 1 :]
             Re, pe = Rrel[..., A - 1 :], prel[:, A - 1 :]
-            g_next = _join(jnp.concatenate([R_next, _orthonormalize(_matmul(Rn, Re))], axis=-1),
-                           jnp.concatenate([x_next, xn + _matvec(Rn, pe)], axis=-1))
+            g_next = join(jnp.concatenate([R_next, orthonormalize(matmul(Rn, Re))], axis=-1),
+                           jnp.concatenate([x_next, xn + matvec(Rn, pe)], axis=-1))
         else:
-            g_next = jnp.concatenate([_join(R_next, x_next), right_vals[j + 1][None]])
-        g_cur = _join(R, x)
+            g_next = jnp.concatenate([join(R_next, x_next), right_vals[j + 1][None]])
+        g_cur = join(R, x)
         xi = jnp.concatenate([w, u]).T / dt
         m_new = jnp.concatenate([mw_new, mv_new]).T
-        return (_State(g_cur, g_next, m_new), g_cur[A], jnp.all(ok), jnp.max(rel), its, ok, rel,
-                xi)
+        return Step(TriangleState(g_cur, g_next, m_new), ok, rel, its, end=g_cur[A], rate=xi)

@@ -45,23 +45,25 @@ import dataclasses
 
 import jax.numpy as jnp
 
-from .cayley_step import (
-    BeamStep,
-    _cay,
-    _cay_inv,
-    _coad,
-    _dcay_inv_t,
-    _join,
-    _local_solve,
-    _matmul,
-    _matvec,
-    _orthonormalize,
-    _rtmul,
-    _rtvec,
-    _split,
-    _store,
-    _vmax,
+from ...lie.rectangle_step import RectangleState
+from ...solvers.stepper import Step
+from .cayley_step import BeamStep
+from .closed_form import (
+    cay,
+    cay_inv,
+    coad,
+    dcay_inv_t,
+    join,
+    local_solve,
+    matmul,
+    matvec,
+    orthonormalize,
+    rtmul,
+    rtvec,
+    split,
+    store,
     stress_momenta,
+    vmax,
 )
 
 __all__ = ["CayleyTrapezoidalBeamStep"]
@@ -94,13 +96,11 @@ class CayleyTrapezoidalBeamStep(BeamStep):
         if plan.lagrangian.invariant:
             return jnp.zeros(R.shape[1:])
         scale = 0.5 * grid.dt * grid.ds * p.line_density
-        return scale * _rtvec(R, p.gravity)
+        return scale * rtvec(R, p.gravity)
 
     def __call__(self, plan, state, j, left_vals, right_vals):
-        """One step of the march: the same contract as ``msvi.lie.rectangle_marching._step``."""
-        # the march's own state (a lower layer)
-        from ...lie.rectangle_marching import _State
-
+        """Step ``j`` of the trapezoidal march: the contract of a closed-form rectangle step,
+        :class:`msvi.lie.rectangle_step.ClosedFormRectangleStepper`."""
         grid = plan.grid
         dt, ds, A = grid.dt, grid.ds, grid.A
         p = plan.lagrangian.params
@@ -110,7 +110,7 @@ class CayleyTrapezoidalBeamStep(BeamStep):
         nodes = jnp.arange(A + 1)
         c = jnp.where((nodes == 0) | (nodes == A), 0.5, 1.0)     # c_a = n_a/2
         inv_c = 1.0 / c
-        R, x = _split(state.g)
+        R, x = split(state.g)
 
         # the rows' known part K_a + L_a, and the scales of its terms
         _, _, (lw, lv), (tw, tv) = stress_momenta(R, x, p.stiffness, dt, ds, 0.5)
@@ -120,40 +120,40 @@ class CayleyTrapezoidalBeamStep(BeamStep):
         level_v = (_before(tv) - _after(lv)) / ds
         kw = -(known[:3] + level_w) * inv_c
         kv = -(known[3:] + level_v) * inv_c
-        stress_w = (_before(_vmax(tw)) + _after(_vmax(lw))) / ds
-        stress = (_before(_vmax(tw, tv)) + _after(_vmax(lw, lv))) / ds
-        scale_k = (_vmax(known_scale[:3], known_scale[3:]) + stress) * inv_c
-        scale_kw = (_vmax(known_scale[:3]) + stress_w) * inv_c
+        stress_w = (_before(vmax(tw)) + _after(vmax(lw))) / ds
+        stress = (_before(vmax(tw, tv)) + _after(vmax(lw, lv))) / ds
+        scale_k = (vmax(known_scale[:3], known_scale[3:]) + stress) * inv_c
+        scale_kw = (vmax(known_scale[:3]) + stress_w) * inv_c
         dgv = self._gravity(plan, R)
 
         fixed = ((nodes == 0) & (not plan.left_natural)) | ((nodes == A)
                                                             & (not plan.right_natural))
-        w, u, muw, muv, ok, rel, its = _local_solve(plan, Jw, m, kw, kv, dgv, scale_k,
+        w, u, muw, muv, ok, rel, its = local_solve(plan, Jw, m, kw, kv, dgv, scale_k,
                                                     scale_kw, ~fixed, self.newton_steps)
 
         prescribed = not (plan.left_natural and plan.right_natural)
         if prescribed:
             # prescribed nodes: ξ from the given element, which the new level takes exactly
-            Rb, xb = _split(jnp.stack([left_vals[j + 1], right_vals[j + 1]]))
+            Rb, xb = split(jnp.stack([left_vals[j + 1], right_vals[j + 1]]))
             Rb = jnp.where((nodes == 0)[None, None], Rb[..., :1], Rb[..., 1:])
             xb = jnp.where((nodes == 0)[None], xb[:, :1], xb[:, 1:])
-            wb, ub = _cay_inv(_rtmul(R, Rb), _rtvec(R, xb - x))
-            mwb, mvb = _dcay_inv_t(wb, ub, ds * Jw * wb, (ds * m) * ub)
+            wb, ub = cay_inv(rtmul(R, Rb), rtvec(R, xb - x))
+            mwb, mvb = dcay_inv_t(wb, ub, ds * Jw * wb, (ds * m) * ub)
             fix = fixed[None]
             w, u = jnp.where(fix, wb, w), jnp.where(fix, ub, u)
             muw, muv = jnp.where(fix, mwb, muw), jnp.where(fix, mvb, muv)
             ok, rel = ok | fixed, jnp.where(fixed, 0.0, rel)
 
-        Rc, pc = _store(_cay(w, u))
-        R_next = _orthonormalize(_store(_matmul(R, Rc)))
-        x_next = x + _matvec(R, pc)
+        Rc, pc = store(cay(w, u))
+        R_next = orthonormalize(store(matmul(R, Rc)))
+        x_next = x + matvec(R, pc)
         if prescribed:
             R_next = jnp.where(fix[None], Rb, R_next)
             x_next = jnp.where(fix, xb, x_next)
-        R_next, x_next = _store((R_next, x_next))
+        R_next, x_next = store((R_next, x_next))
 
         # the partials of the new strip's upper corners, carried to the next step
-        amw, amv = _coad(Rc, pc, muw, muv)
+        amw, amv = coad(Rc, pc, muw, muv)
         dup = self._gravity(plan, R_next)
         _, _, (lw1, lv1), (tw1, tv1) = stress_momenta(R_next, x_next, p.stiffness, dt, ds,
                                                        0.5)
@@ -163,6 +163,6 @@ class CayleyTrapezoidalBeamStep(BeamStep):
         up_sv = (c * (jnp.abs(amv) / dt + jnp.abs(dup))
                  + (_before(jnp.abs(tv1)) + _after(jnp.abs(lv1))) / ds)
         xi = jnp.concatenate([w, u]).T / dt
-        new = _State(_join(R_next, x_next), xi, jnp.concatenate([up_w, up_v]).T,
-                     jnp.concatenate([up_sw, up_sv]).T)
-        return new, ok, rel, its
+        new = RectangleState(join(R_next, x_next), xi, jnp.concatenate([up_w, up_v]).T,
+                             jnp.concatenate([up_sw, up_sv]).T)
+        return Step(new, ok, rel, its, rate=xi)

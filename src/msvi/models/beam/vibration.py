@@ -33,7 +33,7 @@ circle (the map is symplectic) with
 The generalized symmetric problem ``K v = κ M v`` is solved as a banded one (half-bandwidth 11)
 for its lowest eigenvalues; this is exact for (R) and far cheaper than the ``2n x 2n``
 multiplier problem. :func:`one_step_jacobian` differentiates the actual time step
-(:func:`msvi.lie.marching._step`, with its Newton solve, end correction and re-orthonormalization)
+(:func:`msvi.lie.triangle_step.generic_step`, with its Newton solve, end correction and re-orthonormalization)
 so that the multipliers can be compared on small grids: forward mode through the Newton
 iterations gives the implicit derivative, because the Newton correction computed at the
 converged iterate is applied.
@@ -77,7 +77,7 @@ import scipy.linalg
 from ...grid import Grid
 from ...lie import se3
 from ...lie.equations import stationarity
-from ...lie.marching import _initial_state, _Plan, _step
+from ...lie.triangle_step import TrianglePlan, generic_step, initial_state
 from .density import Beam
 from .shapes import straight
 
@@ -139,10 +139,11 @@ def _level(lag, base, zeta):
 
 def one_step_map(beam: Beam, L: float, A: int, dt: float | None = None):
     """The cantilever's time step ``(ζ^{j-1}, ζ^j) -> ζ^{j+1}`` (each ``(A-1, 6)``) as a JAX
-    function, through :func:`msvi.lie.marching._step` (``rtol = 1e-14``), and its grid."""
+    function, through :func:`msvi.lie.triangle_step.generic_step` (``rtol = 1e-14``), and its grid."""
     grid = _grid(beam, L, A, dt)
     lag = beam.lagrangian
-    plan = _Plan(lag, grid, left_natural=False, right_natural=True, rtol=1e-14, max_iter=25)
+    plan = TrianglePlan(lag, grid, left_natural=False, right_natural=True, rtol=1e-14,
+                        max_iter=25)
     base = jnp.asarray(straight(grid))
     sides = jnp.broadcast_to(jnp.eye(4), (grid.N + 1, 4, 4))
     group, tau = lag.group, lag.retraction
@@ -150,8 +151,8 @@ def one_step_map(beam: Beam, L: float, A: int, dt: float | None = None):
     def step(zeta_prev, zeta_cur):
         g_prev = _level(lag, base, zeta_prev)
         g_cur = _level(lag, base, zeta_cur)
-        state, _ = _initial_state(plan, g_prev, g_cur)
-        new = _step(plan, state, 1, sides, sides)[0]
+        state, _ = initial_state(plan, g_prev, g_cur)
+        new = generic_step(plan, state, 1, sides, sides).state
         return tau.tau_inv(group.compose(group.inverse(base[1:-1]), new.g_cur[1:-1]))
 
     return step, grid
