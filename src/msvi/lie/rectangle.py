@@ -77,7 +77,7 @@ from ..equations import assemble
 from ..grid import RECTANGLE, Cell, Grid
 from ..lagrangian import cached_transpose, replaced, with_params
 from ..pytree import register
-from .equations import check_group_field
+from .equations import check_group_field, strains, velocities
 from .lagrangian import OnGroup
 from .retractions import Retraction
 
@@ -103,8 +103,9 @@ class LieRectangleLagrangian(OnGroup):
             ``l`` takes them last, ``lagrangian(g, xi, eta, params)``.
         closed_form_step: optionally, the time step of the trapezoidal rectangle march for
             this density with its local solve written out (e.g.
-            :class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`): a callable
-            with the contract of ``msvi.lie.rectangle_marching._step``, used by
+            :class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`): a value
+            with the public contract of a closed-form rectangle step
+            (:class:`~msvi.lie.rectangle_step.ClosedFormRectangleStepper`), used by
             :func:`~msvi.lie.rectangle_marching.rectangle_time_stepping` with
             ``closed_form=True``. It must solve the same rows as the generic step; only the
             trapezoidal quadrature takes one.
@@ -289,14 +290,7 @@ class SwappedArguments:
 
 def rectangle_velocities(lag: LieRectangleLagrangian, grid: Grid, g) -> jax.Array:
     """``ξ_a^j = τ^{-1}((g_a^j)^{-1} g_a^{j+1})/Δt`` on every time edge, ``(N, A+1, dim)``."""
-    g = check_group_field(lag, grid, g)
-    group = lag.group
-    return lag.retraction.tau_inv(group.compose(group.inverse(g[:-1]), g[1:])) / grid.dt
-
-
-def _strains(lag, grid, g):
-    group = lag.group
-    return lag.retraction.tau_inv(group.compose(group.inverse(g[:, :-1]), g[:, 1:])) / grid.ds
+    return velocities(lag, grid, g)
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1))
@@ -319,7 +313,7 @@ def rectangle_cell_terms(lag: LieRectangleLagrangian, grid: Grid, g, xi=None, et
     instead of recomputing them from ``g`` (which loses ``ε/(Δt|ξ|)`` to rounding)."""
     g = check_group_field(lag, grid, g)
     xi = rectangle_velocities(lag, grid, g) if xi is None else jnp.asarray(xi, jnp.float64)
-    eta = _strains(lag, grid, g) if eta is None else jnp.asarray(eta, jnp.float64)
+    eta = strains(lag, grid, g) if eta is None else jnp.asarray(eta, jnp.float64)
     if xi.shape != (grid.N, grid.A + 1, lag.dim):
         raise ValueError(f"xi must have shape (N, A+1, dim) = {(grid.N, grid.A + 1, lag.dim)}, "
                          f"got {xi.shape}")
