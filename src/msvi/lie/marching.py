@@ -531,9 +531,11 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     docs/performance.md). Default: the generic solve with automatic differentiation.
     """
     from .rectangle import LieRectangleLagrangian
+    # a rectangle march checks its own state (a ValueError naming what it got)
+    states = () if isinstance(lagrangian, LieRectangleLagrangian) else (MarchState,)
     g0, g1 = check_group_march(lagrangian, (LieLagrangian, LieRectangleLagrangian), grid, g0,
                                g1, rtol=rtol, max_iter=max_iter, chunk=chunk,
-                               on_chunk=on_chunk, resume=resume, states=(MarchState,))
+                               on_chunk=on_chunk, resume=resume, states=states)
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
                          f"closed_form_step (the beam's triangle and trapezoidal cells with the "

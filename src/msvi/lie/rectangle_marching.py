@@ -596,8 +596,7 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
     :class:`~msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`); the levels agree
     with the generic solve to its tolerance. A ``ValueError`` for a density without one."""
     g0, g1 = check_group_march(lagrangian, (LieRectangleLagrangian,), grid, g0, g1, rtol=rtol,
-                               max_iter=max_iter, chunk=chunk, on_chunk=on_chunk,
-                               resume=resume, states=(RectangleMarchState,))
+                               max_iter=max_iter, chunk=chunk, on_chunk=on_chunk)
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
                          f"closed_form_step (the beam's trapezoidal rectangles with the Cayley "
@@ -621,8 +620,7 @@ def rectangle_space_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0,
     :class:`RectangleMarchState` of the transposed march (``direction = "space"``, ``level``
     the slice reached)."""
     g0, g1 = check_group_march(lagrangian, (LieRectangleLagrangian,), grid, g0, g1, rtol=rtol,
-                               max_iter=max_iter, chunk=chunk, on_chunk=on_chunk,
-                               resume=resume, states=(RectangleMarchState,))
+                               max_iter=max_iter, chunk=chunk, on_chunk=on_chunk)
     try:
         g, res, its, eta = _march(lagrangian.transposed(), grid.transposed(), g0, g1,
                                   as_condition(initial, "j=0"), as_condition(final, "j=N"),
