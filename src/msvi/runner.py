@@ -406,15 +406,21 @@ class _Refused(Exception):
 def _truth_beside_stability(config, scenario, force: bool, progress: bool, log):
     """``(stability, truth)``: the truth of a driven end (time stepping, the longest part of
     the run) computed while the stability prediction of the space march is made in a second
-    thread (its compilation takes a core of its own). A refused prediction stops the truth at
-    its next coarse level and raises the refusal (:class:`InputError`); a failed truth is
+    thread (its compilation takes a core of its own), which then compiles the march and the
+    diagnostics that follow the truth (:func:`_warm_up`). A refused prediction stops the truth
+    at its next coarse level and raises the refusal (:class:`InputError`); a failed truth is
     returned as its :class:`~msvi.NewtonError`."""
     from concurrent.futures import ThreadPoolExecutor
 
     from tqdm import tqdm
 
+    def prepare():
+        prediction = check_stability(config, scenario, force=force)
+        _warm_up(scenario)
+        return prediction
+
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="msvi-stability") as pool:
-        future = pool.submit(check_stability, config, scenario, force=force)
+        future = pool.submit(prepare)
         bar = tqdm(total=scenario.grid.N, unit="level", disable=not progress, delay=1.0,
                    dynamic_ncols=True, leave=False, desc="truth")
 
@@ -434,6 +440,28 @@ def _truth_beside_stability(config, scenario, force: bool, progress: bool, log):
         finally:
             bar.close()
         return future.result(), truth     # raises the refusal
+
+
+def _warm_up(scenario) -> None:
+    """Compile, beside the truth, the programs that follow it: the space march of the
+    scenario's grid and the diagnostics of its result, run once on the straight beam at rest
+    (its end still, the section at ``s = Δs`` where the unstrained beam has it). The compiled
+    programs (and JAX's per-operation caches) are those the run then uses: the same beam, grid,
+    shapes and options. Nothing of it is kept; a failure here only means that the run
+    compiles them itself."""
+    try:
+        from .lie import se3
+        from .models.beam.density import E6
+
+        grid = scenario.grid
+        g0 = np.tile(np.eye(4), (grid.N + 1, 1, 1))
+        g1 = g0 @ np.asarray(se3.exp(grid.ds * np.asarray(E6)))
+        with np.errstate(all="ignore"):
+            solution = scenario.run(data=(g0, g1))
+            first_inadmissible(scenario.beam, solution.grid, solution.phi, scenario.direction)
+            _beam_figures(scenario.beam, solution)
+    except Exception:   # noqa: BLE001 (a warm-up: the run itself reports every failure)
+        pass
 
 
 def _write_truth(out: Path, truth, solution, grid, config) -> list[Path]:
