@@ -185,8 +185,8 @@ def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
     numerical failure (what was computed is still written) or an output that cannot be
     written, 2 on bad input (nothing computed, no folder created).
     """
-    from .config import ConfigError, resolve
-    from .runner import InputError, OutputError, run as run_config
+    from .config import resolve
+    from .runner import run as run_config
 
     def log(message: str) -> None:
         click.echo(f"msvi: {message}", err=True)
@@ -200,24 +200,9 @@ def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
         progress = not quiet and sys.stderr.isatty()
         result = run_config(config, out, resume=resume, progress=progress,
                             log=log if verbose else None, force=force)
-    except OutputError as exc:
-        if debug:
-            raise
-        _fail(str(exc), 1)
-    except (ConfigError, InputError, ValueError, TypeError) as exc:
-        if debug:
-            raise
-        _fail(str(exc), 2)
-    except KeyboardInterrupt:
-        if debug:
-            raise
-        _fail(f"interrupted; `msvi run {target} --resume` continues a time-stepping run from "
-              f"its last checkpoint", 130)
-    except Exception as exc:  # an internal error: one line, unless --debug
-        if debug:
-            raise
-        _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the "
-              f"traceback)", 1)
+    except (Exception, KeyboardInterrupt) as exc:     # each kind gets its exit status
+        _run_failed(exc, debug, f"interrupted; `msvi run {target} --resume` continues a "
+                                f"time-stepping run from its last checkpoint")
     summary = result.summary
     stability = summary.get("stability", {})
     if stability.get("forced") and not quiet:
@@ -339,8 +324,8 @@ def reconstruct(target: str, out: Path | None, data: Path | None, noise_position
     and noise amplification first; writes what `msvi run` writes and truth.nc,
     measurements.csv, reconstruction_error.png. Exit status as `msvi run`.
     """
-    from .config import BeamConfig, ConfigError, as_dict, parse_config, resolve
-    from .runner import InputError, OutputError, run as run_config
+    from .config import BeamConfig, as_dict, parse_config, resolve
+    from .runner import InputError, run as run_config
 
     def log(message: str) -> None:
         click.echo(f"msvi: {message}", err=True)
@@ -373,21 +358,8 @@ def reconstruct(target: str, out: Path | None, data: Path | None, noise_position
                             force=force,
                             on_stability=None if quiet else partial(_print_prediction,
                                                                     sigma=sigma))
-    except OutputError as exc:
-        if debug:
-            raise
-        _fail(str(exc), 1)
-    except (ConfigError, InputError, ValueError, TypeError) as exc:
-        if debug:
-            raise
-        _fail(str(exc), 2)
-    except KeyboardInterrupt:
-        _fail("interrupted", 130)
-    except Exception as exc:  # an internal error: one line, unless --debug
-        if debug:
-            raise
-        _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the "
-              f"traceback)", 1)
+    except (Exception, KeyboardInterrupt) as exc:     # each kind gets its exit status
+        _run_failed(exc, debug, "interrupted")
     summary = result.summary
     if not quiet:
         truth = summary.get("truth")
@@ -410,6 +382,25 @@ def reconstruct(target: str, out: Path | None, data: Path | None, noise_position
         click.echo(f"{'written to':28s} {out}")
     if result.status != "ok":
         _fail(f"{config.name}: {summary['failure']['message']}", 1)
+
+
+def _run_failed(exc: BaseException, debug: bool, interrupted: str) -> None:
+    """The exit of `msvi run` and `msvi reconstruct` for an exception ``exc``: 1 for an output
+    that cannot be written, 2 for bad input, 130 for an interrupt (``interrupted`` says what
+    is kept), 1 for an internal error (one line); ``--debug`` re-raises."""
+    from .config import ConfigError
+    from .runner import InputError, OutputError
+
+    if debug:
+        raise exc
+    if isinstance(exc, OutputError):
+        _fail(str(exc), 1)
+    if isinstance(exc, (ConfigError, InputError, ValueError, TypeError)):
+        _fail(str(exc), 2)
+    if isinstance(exc, KeyboardInterrupt):
+        _fail(interrupted, 130)
+    _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the "
+          f"traceback)", 1)
 
 
 def _print_prediction(st: dict, sigma: float = 0.0) -> None:
