@@ -216,7 +216,12 @@ def _beam_figures(beam, solution) -> dict:
         cell, maps = TRIANGLE, lie_momentum_maps
     else:   # rectangle cells: the momentum maps of msvi.lie.rectangle, (3.15) on rectangles
         cell, maps = RECTANGLE, rectangle_momentum_maps
-    cells = maps(beam.lagrangian, grid, g, xi=xi, eta=eta)     # once for all three below
+    extra = {}
+    if cell == TRIANGLE and "eta_deviation" in solution.info:   # the strains' own digits
+        lag = beam.lagrangian
+        xi = None if xi is None else np.asarray(lag.deviation(np.asarray(xi), 0))
+        eta, extra = solution.info["eta_deviation"], {"deviations": True}
+    cells = maps(beam.lagrangian, grid, g, xi=xi, eta=eta, **extra)   # once for the three below
     value, scale = rectangle_sum(cells, cell, grid)
     _, JL, sl = time_momenta(cells, cell)
     _, JN, sn = space_momenta(cells, cell)

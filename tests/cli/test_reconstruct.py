@@ -25,7 +25,7 @@ def seed_run(tmp_path_factory):
 
 def test_the_main_command_completes_the_seed_problem(seed_run):
     """Exit 0, all 41 slices s = 0 .. 0.8 m at the 51 times 0 .. 2 s; J_N constant along the
-    beam and the covariant Noether sums zero to the rounding of the strains; the reconstruction
+    beam to 1e-12 and the covariant Noether sums below 1e-10; the reconstruction
     follows the truth; the figures of the seed's Figs. 4, 6, 7 are written."""
     result, out = seed_run
     assert result.exit_code == 0, result.output
@@ -35,15 +35,12 @@ def test_the_main_command_completes_the_seed_problem(seed_run):
     ds = read_netcdf(out / "solution.nc")
     assert ds.sizes["node"] == 41 and ds.sizes["time"] == 51
     assert float(ds["time"][-1]) == pytest.approx(2.0)
-    # The rounding floor of J_N: the strain η_3 = 1 + ε of every edge is held to half an ulp
-    # of 1, so its axial force E A ε carries an error of E A 2^-53 (2.3e-9 N for the 1 cm steel
-    # section); J_N sums Δt times such forces over the N + 1 times of a slice, and its
-    # change over the A slices adds those errors at random: sqrt((N + 1) A) Δt E A 2^-53.
-    beam = scenario("seed-beam").beam
-    EA = float(beam.stiffness[5])
-    floor = np.sqrt(51 * 40) * 0.04 * EA * 2.0**-53 / float(np.abs(ds["J_N_scale"]).max())
-    assert summary["momentum_map_drift"] <= 10 * floor
-    assert summary["noether_residual"] <= 10 * floor
+    # (must-show 1) J_N along the beam to 1e-12 of its terms and the covariant Noether sum
+    # below 1e-10: the march carries the strain as its deviation η - E6 (an axial strain of
+    # 1e-8, held as η_3 = 1 + ε, would carry E A 2^-53 of rounding in every axial force and
+    # leave J_N at 1e-8)
+    assert summary["momentum_map_drift"] <= 1e-12
+    assert summary["noether_residual"] <= 1e-10
     truth = summary["truth"]
     assert truth["dt"] <= truth["explicit_bound_dt"] and truth["steps"] % 50 == 0
     error = summary["reconstruction_error"]

@@ -276,9 +276,14 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
         eta = np.array(strains(lag, grid, g))  # (N+1, A, 6)
         if "eta" in solution.info:
             eta[:N] = _check_rates(solution.info["eta"], (N, A, 6), "eta")
-        cell_xi, cell_eta = xi[:, :A], eta[:N]
-        _, mu, lam, _, _ = cell_terms(lag, grid, g, cell_xi, cell_eta)
-        JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=cell_xi, eta=cell_eta)[:4]
+        cell_xi, cell_eta, deviations = xi[:, :A], eta[:N], False
+        if "eta_deviation" in solution.info:   # the strains' digits a space march kept
+            cell_xi = np.asarray(lag.deviation(cell_xi, 0))
+            cell_eta = _check_rates(solution.info["eta_deviation"], (N, A, 6), "eta_deviation")
+            deviations = True
+        _, mu, lam, _, _ = cell_terms(lag, grid, g, cell_xi, cell_eta, deviations)
+        JL, JN, sl, sn = momentum_maps(beam, grid, g, xi=cell_xi, eta=cell_eta,
+                                       deviations=deviations)[:4]
         momentum_dims = ("cell_time", "segment", "twist")
         edge_of = space_edge_of = " of the triangle"
     E_L = time_energy(beam, grid, g)

@@ -60,50 +60,61 @@ def strains(lagrangian: LieLagrangian, grid: Grid, g) -> jax.Array:
     return relative_rates(lagrangian, g[:, :-1], g[:, 1:], grid.ds)
 
 
-def cell_terms(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None):
+def cell_terms(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None,
+               deviations: bool = False):
     """``(g^{-1} D_g l̄, μ, λ, ξ, η)`` at every cell, each ``(N, A, dim)`` (4.6).
 
     ``xi`` (``eta``), ``(N, A, dim)``: the velocities (strains) a march solved for, used
-    instead of recomputing them from ``g`` (see :func:`msvi.lie.lie_time_stepping`).
+    instead of recomputing them from ``g`` (see :func:`msvi.lie.lie_time_stepping`); with
+    ``deviations=True`` the given ones are their deviations from the density's origin (a
+    march's ``info["eta_deviation"]``: the momenta then keep all their digits).
     """
     g = check_group_field(lagrangian, grid, g)
-    xi = velocities(lagrangian, grid, g)[:, :-1] if xi is None else jnp.asarray(xi)
-    eta = strains(lagrangian, grid, g)[:-1] if eta is None else jnp.asarray(eta)
-    return _cell_terms(lagrangian, grid, g, xi, eta)
+    dev = lagrangian.deviation
+    x = dev(velocities(lagrangian, grid, g)[:, :-1], 0) if xi is None \
+        else (jnp.asarray(xi) if deviations else dev(jnp.asarray(xi), 0))
+    e = dev(strains(lagrangian, grid, g)[:-1], 1) if eta is None \
+        else (jnp.asarray(eta) if deviations else dev(jnp.asarray(eta), 1))
+    return _cell_terms(lagrangian, grid, g, x, e)
 
 
 @jax.jit
-def _cell_terms(lagrangian: LieLagrangian, grid: Grid, g, xi, eta):
+def _cell_terms(lagrangian: LieLagrangian, grid: Grid, g, x, e):
     j, a = jnp.meshgrid(jnp.arange(grid.N), jnp.arange(grid.A), indexing="ij")
 
-    def at(gc, x, e, jc, ac):
-        return lagrangian.momenta(gc, x, e, grid.dt, grid.ds, jc, ac)
+    def at(gc, xc, ec, jc, ac):
+        return lagrangian.momenta_of_deviations(gc, xc, ec, grid.dt, grid.ds, jc, ac)
 
-    d_g, mu, lam = jax.vmap(jax.vmap(at))(g[:-1, :-1], xi, eta, j, a)
-    return d_g, mu, lam, xi, eta
+    d_g, mu, lam = jax.vmap(jax.vmap(at))(g[:-1, :-1], x, e, j, a)
+    return d_g, mu, lam, lagrangian.rate(x, 0), lagrangian.rate(e, 1)
 
 
-def trivialized_partials(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None):
+def trivialized_partials(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None,
+                         deviations: bool = False):
     """``(T^1, T^2, T^3)`` of (4.3) at every cell, each ``(N, A, dim)``: the left-trivialized
-    partial derivatives ``g_k^{-1} D_k L_d`` of the untrivialized density."""
+    partial derivatives ``g_k^{-1} D_k L_d`` of the untrivialized density (``xi``, ``eta``,
+    ``deviations``: :func:`cell_terms`)."""
     group, tau = lagrangian.group, lagrangian.retraction
-    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g, xi, eta)
+    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g, xi, eta, deviations)
     t1 = d_g - mu / grid.dt - lam / grid.ds
     t2 = group.coAd(tau.tau(grid.dt * xi), mu) / grid.dt
     t3 = group.coAd(tau.tau(grid.ds * eta), lam) / grid.ds
     return t1, t2, t3
 
 
-def stationarity(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None) -> jax.Array:
+def stationarity(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None,
+                 deviations: bool = False) -> jax.Array:
     """The coefficients ``R_a^j`` of ``ζ_a^j`` in (4.6), shape ``(N+1, A+1, dim)``; ``xi``,
-    ``eta``: the rates of a march (see :func:`cell_terms`)."""
-    return assemble(trivialized_partials(lagrangian, grid, g, xi, eta), TRIANGLE, grid)
+    ``eta``, ``deviations``: the rates of a march (see :func:`cell_terms`)."""
+    return assemble(trivialized_partials(lagrangian, grid, g, xi, eta, deviations), TRIANGLE,
+                    grid)
 
 
-def stationarity_scale(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None) -> jax.Array:
+def stationarity_scale(lagrangian: LieLagrangian, grid: Grid, g, xi=None, eta=None,
+                       deviations: bool = False) -> jax.Array:
     """The same sums over the magnitudes of the terms of (4.6), each split into its parts."""
     group, tau = lagrangian.group, lagrangian.retraction
-    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g, xi, eta)
+    d_g, mu, lam, xi, eta = cell_terms(lagrangian, grid, g, xi, eta, deviations)
     t1 = jnp.abs(d_g) + jnp.abs(mu) / grid.dt + jnp.abs(lam) / grid.ds
     t2 = jnp.abs(group.coAd(tau.tau(grid.dt * xi), mu)) / grid.dt
     t3 = jnp.abs(group.coAd(tau.tau(grid.ds * eta), lam)) / grid.ds

@@ -16,6 +16,16 @@ and ``(g^{-1} D_g l̄_d)·ζ = d/dε l̄_d(g (I + ε ζ^), ξ, η)`` is the left
 ``g``; all three come from automatic differentiation, the differentials of ``τ`` from the
 retraction's closed forms.
 
+**An origin of the rates.** A density may be written in the deviations of the rates from a
+constant origin ``(ξ°, η°)`` (``origin``): ``l̄_d(g, ξ - ξ°, η - η°)``. The beam's is
+``η° = E6``, the strain of the straight unstressed beam: a steel beam's axial strain of 1e-8
+is then carried with all its digits, where ``η_3 = 1 + ε`` would hold it to half an ulp of 1
+(``E A 2^-53`` of rounding in every axial force). The marches solve for the deviations
+(:func:`msvi.lie.triangle_step.generic_step`), so the rate a space march solves for (the
+strain) keeps its digits; :meth:`LieLagrangian.__call__`, :meth:`~LieLagrangian.partials` and
+:meth:`~LieLagrangian.momenta` take the rates themselves, and the ``*_of_deviations`` methods
+the deviations.
+
 The integrators of :mod:`msvi.lie.marching` need the density to be *split*:
 ``∂²l̄_d/∂ξ∂η = 0`` (kinetic part in ``ξ``, strain part in ``η``, each possibly depending on
 ``g``), which every model here is.
@@ -76,6 +86,9 @@ class LieLagrangian(OnGroup):
             built the same way (it is part of the key of the compiled march).
         params: the model's parameters (any pytree of arrays) or ``None``; with parameters
             the density takes them last, ``density(g, xi, eta, dt, ds, params)``.
+        origin: ``None``, or ``(ξ°, η°)`` with each ``None`` (zero) or ``dim`` floats: the
+            density's ``xi``, ``eta`` arguments are then the deviations ``ξ - ξ°``,
+            ``η - η°`` of the rates (module docstring).
 
     A density is a pytree (:mod:`msvi.pytree`) whose leaves are ``params``: the marches take
     it as data, so one compiled march serves every density of the same function (a new
@@ -89,20 +102,41 @@ class LieLagrangian(OnGroup):
     name: str = "lie density"
     closed_form_step: Callable | None = None
     params: object = None
+    origin: tuple | None = None
 
     def __post_init__(self) -> None:
         if not callable(self.density):
             raise TypeError(f"density must be callable, got {self.density!r}")
         if not isinstance(self.retraction, Retraction):
             raise TypeError(f"retraction must be a msvi.lie.Retraction, got {self.retraction!r}")
+        object.__setattr__(self, "origin", _checked_origin(self.origin, self.retraction.dim))
         with jax.ensure_compile_time_eval():   # concrete checks, even inside a jit trace
             self._check()
 
     def __call__(self, g, xi, eta, dt, ds, j=0, a=0):
+        """``l̄_d(g, ξ, η)`` at the rates ``ξ, η`` themselves."""
+        return self.of_deviations(g, self.deviation(xi, 0), self.deviation(eta, 1), dt, ds, j, a)
+
+    def of_deviations(self, g, x, e, dt, ds, j=0, a=0):
+        """``l̄_d`` at the deviations ``x = ξ - ξ°``, ``e = η - η°`` of the rates (the
+        density function itself)."""
         extra = () if self.params is None else (self.params,)
         if self.explicit:
-            return self.density(g, xi, eta, dt, ds, j, a, *extra)
-        return self.density(g, xi, eta, dt, ds, *extra)
+            return self.density(g, x, e, dt, ds, j, a, *extra)
+        return self.density(g, x, e, dt, ds, *extra)
+
+    # -- the origin of the rates -------------------------------------------------------------
+
+    def deviation(self, rate, k: int):
+        """``ξ - ξ°`` (``k = 0``) or ``η - η°`` (``k = 1``); the rate itself without an origin
+        (no operation at all: the same program as a density without one)."""
+        o = None if self.origin is None else self.origin[k]
+        return rate if o is None else rate - jnp.asarray(o)
+
+    def rate(self, deviation, k: int):
+        """``ξ° + x`` (``k = 0``) or ``η° + e`` (``k = 1``): the inverse of :meth:`deviation`."""
+        o = None if self.origin is None else self.origin[k]
+        return deviation if o is None else jnp.asarray(o) + deviation
 
     def with_params(self, params) -> LieLagrangian:
         """The same density with other parameters (not checked again; may be traced)."""
@@ -135,14 +169,20 @@ class LieLagrangian(OnGroup):
 
     def partials(self, g, xi, eta, dt, ds, j=0, a=0):
         """``(g^{-1} D_g l̄, D_ξ l̄, D_η l̄)`` at one cell, each ``(dim,)``."""
+        return self.partials_of_deviations(g, self.deviation(xi, 0), self.deviation(eta, 1),
+                                           dt, ds, j, a)
+
+    def partials_of_deviations(self, g, x, e, dt, ds, j=0, a=0):
+        """:meth:`partials` at the deviations ``x, e`` of the rates (``D_ξ l̄ = D_x l̄``)."""
         group = self.group
         basis = jnp.eye(self.dim)
-        d_xi, d_eta = jax.grad(lambda x, e: self(g, x, e, dt, ds, j, a), argnums=(0, 1))(xi, eta)
+        d_xi, d_eta = jax.grad(lambda u, v: self.of_deviations(g, u, v, dt, ds, j, a),
+                               argnums=(0, 1))(x, e)
         if self.invariant:
             d_g = jnp.zeros(self.dim)
         else:
             def along(zeta):
-                return jax.jvp(lambda h: self(h, xi, eta, dt, ds, j, a), (g,),
+                return jax.jvp(lambda h: self.of_deviations(h, x, e, dt, ds, j, a), (g,),
                                (g @ group.hat(zeta),))[1]
 
             d_g = jax.vmap(along)(basis)
@@ -150,10 +190,15 @@ class LieLagrangian(OnGroup):
 
     def momenta(self, g, xi, eta, dt, ds, j=0, a=0):
         """``(g^{-1} D_g l̄, μ, λ)`` of (4.6) at one cell."""
+        return self.momenta_of_deviations(g, self.deviation(xi, 0), self.deviation(eta, 1),
+                                          dt, ds, j, a)
+
+    def momenta_of_deviations(self, g, x, e, dt, ds, j=0, a=0):
+        """:meth:`momenta` at the deviations ``x, e`` of the rates."""
         tau = self.retraction
-        d_g, d_xi, d_eta = self.partials(g, xi, eta, dt, ds, j, a)
-        mu = tau.dtau_inv(dt * xi).T @ d_xi
-        lam = tau.dtau_inv(ds * eta).T @ d_eta
+        d_g, d_xi, d_eta = self.partials_of_deviations(g, x, e, dt, ds, j, a)
+        mu = tau.dtau_inv(dt * self.rate(x, 0)).T @ d_xi
+        lam = tau.dtau_inv(ds * self.rate(e, 1)).T @ d_eta
         return d_g, mu, lam
 
     def untrivialized(self) -> Callable:
@@ -175,13 +220,34 @@ class LieLagrangian(OnGroup):
     def _make_transposed(self) -> LieLagrangian:
         """The density of the space evolution: ``l̄'(g, ξ', η'; dt', ds') = l̄(g, η', ξ'; ds', dt')``
         (time and space exchanged, as for :meth:`msvi.DiscreteLagrangian.transposed`)."""
+        origin = None if self.origin is None else self.origin[::-1]
         return replaced(self, density=SwappedRates(self.density, self.explicit),
-                        name=f"{self.name} (transposed)", closed_form_step=None)
+                        name=f"{self.name} (transposed)", closed_form_step=None, origin=origin)
 
 
 register(LieLagrangian, data=("params",),
-         static=("density", "retraction", "explicit", "invariant", "closed_form_step"),
+         static=("density", "retraction", "explicit", "invariant", "closed_form_step",
+                 "origin"),
          labels=("name",))
+
+
+def _checked_origin(origin, dim: int):
+    """``origin`` as ``None`` or a pair of ``None``/``dim``-tuples of floats (hashable: it is
+    part of the key of the compiled marches); a ``ValueError`` naming the value otherwise."""
+    if origin is None:
+        return None
+    if not isinstance(origin, (tuple, list)) or len(origin) != 2:
+        raise ValueError(f"origin must be None or a pair (xi0, eta0), got {origin!r}")
+    out = []
+    for name, o in zip(("xi0", "eta0"), origin, strict=True):
+        if o is None:
+            out.append(None)
+            continue
+        arr = np.asarray(o, dtype=float)
+        if arr.shape != (dim,) or not np.isfinite(arr).all():
+            raise ValueError(f"origin: {name} must be None or {dim} finite numbers, got {o!r}")
+        out.append(tuple(float(v) for v in arr))
+    return None if out == [None, None] else tuple(out)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -113,8 +113,8 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
                      as_condition(right, "a=A"), rtol, max_iter, chunk, "level",
                      closed_form=closed_form, save_every=int(save_every))
         return Solution(out.field, grid, "lie time stepping", out.residual, out.iterations,
-                        info={"xi": out.rates, "levels": out.levels,
-                              "save_every": int(save_every)})
+                        info={**_rates_info(lagrangian, out.rates, 0, "xi"),
+                              "levels": out.levels, "save_every": int(save_every)})
     if isinstance(lagrangian, LieRectangleLagrangian):
         extra = {} if resume is None else {"resume": resume}
         return rectangle_time_stepping(lagrangian, grid, g0, g1, left=left, right=right,
@@ -124,7 +124,7 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
                  as_condition(right, "a=A"), rtol, max_iter, chunk, "level", on_chunk=on_chunk,
                  resume=resume, closed_form=closed_form)
     return Solution(out.field, grid, "lie time stepping", out.residual, out.iterations,
-                    info={"xi": out.rates})
+                    info=_rates_info(lagrangian, out.rates, 0, "xi"))
 
 
 def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial="natural",
@@ -133,7 +133,10 @@ def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial
     """March (4.7) in space from the slices ``g_0 = g[:, 0]``, ``g_1 = g[:, 1]`` (each
     ``(N+1, n, n)``): the algorithm of Sec. 5.2. ``initial``, ``final``: ``"natural"`` for the
     zero-momentum conditions (4.9) or prescribed elements over ``a``. ``info["eta"]``: the
-    strains ``η_a^j`` ``(N, A, dim)`` solved for. ``on_chunk(state)`` is called after each
+    strains ``η_a^j`` ``(N, A, dim)`` solved for; for a density with a strain origin ``η°``
+    (the beam's ``E6``) also ``info["eta_deviation"]``, the deviations ``η - η°`` the march
+    solved for, with all their digits (pass them to the momentum maps:
+    :func:`msvi.lie.lie_momentum_maps` with ``deviations=True``). ``on_chunk(state)`` is called after each
     ``chunk`` of slices with the :class:`MarchState` of the transposed march (its ``level``
     is the slice ``a`` reached). Rectangle densities go to
     :func:`msvi.lie.rectangle_marching.rectangle_space_stepping`."""
@@ -152,7 +155,18 @@ def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial
         raise NewtonError(str(err), node=err.node, residual=err.residual,
                           iterations=err.iterations, phi=np.swapaxes(err.phi, 0, 1)) from None
     return Solution(np.swapaxes(out.field, 0, 1), grid, "lie space stepping", out.residual,
-                    out.iterations, info={"eta": np.swapaxes(out.rates, 0, 1)})
+                    out.iterations,
+                    info=_rates_info(lagrangian, np.swapaxes(out.rates, 0, 1), 1, "eta"))
+
+
+def _rates_info(lag: LieLagrangian, deviations, k: int, name: str) -> dict:
+    """The rates a march solved for (``k = 0``: velocities ``xi``; ``1``: strains ``eta``),
+    from the deviations it carried; with an origin of that rate, also the deviations
+    themselves as ``name + "_deviation"`` (all their digits: ``eta`` is ``η° + e`` rounded)."""
+    if lag.origin is None or lag.origin[k] is None:
+        return {name: deviations}
+    return {name: np.asarray(lag.rate(jnp.asarray(deviations), k)),
+            f"{name}_deviation": np.asarray(deviations)}
 
 
 @jax.jit
@@ -161,7 +175,8 @@ def flow(plan: TrianglePlan, g0, g1, left_vals, right_vals):
     with ``g: (N+1, A+1, n, n)``, ``ξ: (N, A, dim)``; the steps of :func:`lie_time_stepping`
     (the last node of each level as its step corrects it), differentiable in every input and
     in the plan's data (the density's ``params``, the grid's steps; see :mod:`msvi.flows`)."""
-    return driver.flow(stepper_for(plan), plan, g0, g1, (left_vals, right_vals))
+    g, x, ok, rel = driver.flow(stepper_for(plan), plan, g0, g1, (left_vals, right_vals))
+    return g, plan.lagrangian.rate(x, 0), ok, rel
 
 
 def evolve(lagrangian, grid: Grid, g0, g1, left_vals, right_vals, *, left_natural: bool,

@@ -24,11 +24,12 @@ __all__ = ["lie_momentum_maps"]
 
 
 def lie_momentum_maps(lagrangian: LieLagrangian, grid: Grid, g, basis=None, xi=None,
-                      eta=None):
+                      eta=None, deviations: bool = False):
     """``<J^k(Δ_a^j), b_i>`` for every vertex and cell: ``(3, N, A, r)``.
 
     ``basis``: ``(r, dim)`` rows spanning the Lie algebra of the subgroup ``H``; default the
-    whole group (``r = dim``). ``xi``, ``eta``: the rates a march solved for (see
+    whole group (``r = dim``). ``xi``, ``eta``: the rates a march solved for, or with
+    ``deviations=True`` their deviations from the density's origin (see
     :func:`msvi.lie.equations.cell_terms`).
     """
     g = check_group_field(lagrangian, grid, g)
@@ -36,6 +37,7 @@ def lie_momentum_maps(lagrangian: LieLagrangian, grid: Grid, g, basis=None, xi=N
     basis = jnp.eye(lagrangian.dim) if basis is None else jnp.asarray(basis, dtype=jnp.float64)
     vertices = (g[:-1, :-1], g[1:, :-1], g[:-1, 1:])
     out = []
-    for t, gk in zip(trivialized_partials(lagrangian, grid, g, xi, eta), vertices, strict=True):
+    terms = trivialized_partials(lagrangian, grid, g, xi, eta, deviations)
+    for t, gk in zip(terms, vertices, strict=True):
         out.append(group.coAd(group.inverse(gk), t) @ basis.T)
     return jnp.stack(out)

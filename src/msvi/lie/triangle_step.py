@@ -86,11 +86,12 @@ def orthonormalize(g):
 
 
 def _at_nodes(plan: TrianglePlan, j):
-    """Vectorized ``(d_g, μ, λ)`` of the cells ``(j, a)``, ``a = 0..len-1``."""
+    """Vectorized ``(d_g, μ, λ)`` of the cells ``(j, a)``, ``a = 0..len-1``, at the
+    deviations of the rates from the density's origin."""
     lag, grid = plan.lagrangian, plan.grid
 
-    def one(g, xi, eta, a):
-        return lag.momenta(g, xi, eta, grid.dt, grid.ds, j, a)
+    def one(g, x, e, a):
+        return lag.momenta_of_deviations(g, x, e, grid.dt, grid.ds, j, a)
 
     return jax.vmap(one)
 
@@ -100,59 +101,64 @@ def initial_state(plan: TrianglePlan, g0, g1):
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
     A = grid.A
-    xi = relative_rates(lag, g0[:-1], g1[:-1], grid.dt)
-    eta = level_strains(lag, g0, grid.ds)
-    _, mu, _ = _at_nodes(plan, 0)(g0[:-1], xi, eta, jnp.arange(A))
-    return TriangleState(g0, g1, group.coAd(tau.tau(grid.dt * xi), mu)), xi
+    x = lag.deviation(relative_rates(lag, g0[:-1], g1[:-1], grid.dt), 0)
+    e = lag.deviation(level_strains(lag, g0, grid.ds), 1)
+    _, mu, _ = _at_nodes(plan, 0)(g0[:-1], x, e, jnp.arange(A))
+    return TriangleState(g0, g1, group.coAd(tau.tau(grid.dt * lag.rate(x, 0)), mu)), x
 
 
 def generic_step(plan: TrianglePlan, state: TriangleState, j, left_vals, right_vals) -> Step:
     """Step ``j`` with the generic local solve (module docstring): ``converged`` and
     ``residual`` of the ``A`` nodes, and of the end's Legendre solve after them when the side
-    ``a = A`` is natural."""
+    ``a = A`` is natural. The unknowns are the deviations ``x = ξ - ξ°`` of the velocities
+    from the density's origin (the velocities themselves without one), and so is the
+    step's ``rate``."""
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
     dt, ds, A, d = grid.dt, grid.ds, grid.A, lag.dim
     rtol, max_iter = plan.rtol, plan.max_iter
     g = state.g_cur
     a_idx = jnp.arange(A)
+    at_rest = lag.deviation(jnp.zeros(d), 0)        # ξ = 0 (λ does not depend on ξ)
 
     if plan.right_natural:
         # (4.8): λ_{A-1}^j = 0 fixes the strain of the last segment, hence g_A^j.
         last = g[A - 1]
-        eta0 = relative_rates(lag, last, g[A], ds)
+        e0 = lag.deviation(relative_rates(lag, last, g[A], ds), 1)
+        e_zero = lag.deviation(jnp.zeros(d), 1)     # the scale: λ at η = 0
 
-        def end_equation(eta):
-            _, _, lam = lag.momenta(last, jnp.zeros(d), eta[0], dt, ds, j, A - 1)
-            _, _, lam_ref = lag.momenta(last, jnp.zeros(d), jnp.zeros(d), dt, ds, j, A - 1)
+        def end_equation(e):
+            _, _, lam = lag.momenta_of_deviations(last, at_rest, e[0], dt, ds, j, A - 1)
+            _, _, lam_ref = lag.momenta_of_deviations(last, at_rest, e_zero, dt, ds, j, A - 1)
             return lam[None], jnp.max(jnp.abs(lam) + jnp.abs(lam_ref))[None]
 
-        end = newton_blocks(end_equation, eta0[None], rtol, max_iter)
-        g = g.at[A].set(orthonormalize(group.compose(last, tau.tau(ds * end.z[0]))))
+        end = newton_blocks(end_equation, e0[None], rtol, max_iter)
+        g = g.at[A].set(orthonormalize(group.compose(last, tau.tau(ds * lag.rate(end.z[0], 1)))))
 
-    eta = level_strains(lag, g, ds)
-    _, _, lam = _at_nodes(plan, j)(g[:-1], jnp.zeros((A, d)), eta, a_idx)
+    e = lag.deviation(level_strains(lag, g, ds), 1)
+    eta = lag.rate(e, 1)
+    _, _, lam = _at_nodes(plan, j)(g[:-1], jnp.broadcast_to(at_rest, (A, d)), e, a_idx)
     t3 = group.coAd(tau.tau(ds * eta), lam)                       # Ad*_{τ(Δs η_a)} λ_a
     t3_before = jnp.concatenate([jnp.zeros((1, d)), t3[:-1]])     # the a-1 term
     known = -state.m_prev / dt + (lam - t3_before) / ds
     known_scale = (jnp.abs(state.m_prev) / dt + (jnp.abs(lam) + jnp.abs(t3_before)) / ds)
 
-    def equation(xi):
-        d_g, mu, _ = _at_nodes(plan, j)(g[:-1], xi, eta, a_idx)
-        e = mu / dt + known - d_g
-        return e, jnp.max(jnp.abs(mu) / dt + known_scale + jnp.abs(d_g), axis=1)
+    def equation(x):
+        d_g, mu, _ = _at_nodes(plan, j)(g[:-1], x, e, a_idx)
+        r = mu / dt + known - d_g
+        return r, jnp.max(jnp.abs(mu) / dt + known_scale + jnp.abs(d_g), axis=1)
 
-    xi_guess = relative_rates(lag, state.g_prev[:-1], g[:-1], dt)
+    x_guess = lag.deviation(relative_rates(lag, state.g_prev[:-1], g[:-1], dt), 0)
     if not plan.left_natural:
-        xi_left = relative_rates(lag, g[0], left_vals[j + 1], dt)
-        xi_guess = xi_guess.at[0].set(xi_left)
-    res = newton_blocks(equation, xi_guess, rtol, max_iter)
-    xi, ok, rel, its = res.z, res.converged, res.residual, res.iterations
+        x_left = lag.deviation(relative_rates(lag, g[0], left_vals[j + 1], dt), 0)
+        x_guess = x_guess.at[0].set(x_left)
+    res = newton_blocks(equation, x_guess, rtol, max_iter)
+    x, ok, rel, its = res.z, res.converged, res.residual, res.iterations
     if not plan.left_natural:
-        xi = xi.at[0].set(xi_left)
+        x = x.at[0].set(x_left)
         ok, rel = ok.at[0].set(True), rel.at[0].set(0.0)
-    _, mu, _ = _at_nodes(plan, j)(g[:-1], xi, eta, a_idx)
-    step = tau.tau(dt * xi)
+    _, mu, _ = _at_nodes(plan, j)(g[:-1], x, e, a_idx)
+    step = tau.tau(dt * lag.rate(x, 0))
     g_next_bulk = orthonormalize(group.compose(g[:-1], step))
     if plan.right_natural:
         g_next_end = orthonormalize(group.compose(g_next_bulk[-1], tau.tau(ds * eta[-1])))
@@ -163,7 +169,7 @@ def generic_step(plan: TrianglePlan, state: TriangleState, j, left_vals, right_v
         g_next_end = right_vals[j + 1]
     g_next = jnp.concatenate([g_next_bulk, g_next_end[None]])
     return Step(TriangleState(g, g_next, group.coAd(step, mu)), ok, rel, its, end=g[A],
-                rate=xi)
+                rate=x)
 
 
 @dataclasses.dataclass(frozen=True)

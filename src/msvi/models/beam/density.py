@@ -42,20 +42,26 @@ QUADRATURES = ("triangle", "trapezoidal", "midpoint")
 E6 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
 
-def beam_lagrangian(g, xi, eta, params: BeamParams):
-    """``l(g, ξ, η) = ½ <J ξ, ξ> - ½ <C (η - E6), η - E6> + ρA <a_g, r>`` (5.1) per unit time
-    and length [J/m], with the constants ``params`` (one function for every beam: the marches
-    compiled for it take the constants as data)."""
-    e = eta - jnp.asarray(E6)
+def _lagrangian_of_strain(g, xi, e, params: BeamParams):
+    """``l`` (5.1) at the strain ``η = E6 + e``, from its deviation ``e`` itself."""
     kinetic = 0.5 * jnp.sum(params.inertia * xi**2, axis=-1)
     strain = 0.5 * jnp.sum(params.stiffness * e**2, axis=-1)
     potential = -params.line_density * jnp.sum(params.gravity * g[..., :3, 3], axis=-1)
     return kinetic - strain - potential
 
 
-def beam_density(g, xi, eta, dt, ds, params: BeamParams):
-    """The triangle density ``l_d = Δt Δs l(g, ξ, η)`` of (5.1) [J s]."""
-    return dt * ds * beam_lagrangian(g, xi, eta, params)
+def beam_lagrangian(g, xi, eta, params: BeamParams):
+    """``l(g, ξ, η) = ½ <J ξ, ξ> - ½ <C (η - E6), η - E6> + ρA <a_g, r>`` (5.1) per unit time
+    and length [J/m], with the constants ``params`` (one function for every beam: the marches
+    compiled for it take the constants as data)."""
+    return _lagrangian_of_strain(g, xi, eta - jnp.asarray(E6), params)
+
+
+def beam_density(g, xi, e, dt, ds, params: BeamParams):
+    """The triangle density ``l_d = Δt Δs l(g, ξ, E6 + e)`` of (5.1) [J s], written in the
+    deviation ``e = η - E6`` of the strain from the straight unstressed beam's (the origin
+    ``η° = E6`` of :attr:`Beam.lagrangian`: the axial strain keeps all its digits)."""
+    return dt * ds * _lagrangian_of_strain(g, xi, e, params)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -126,7 +132,9 @@ class Beam:
         ``Δt Δs l(ξ, η)`` (a :class:`~msvi.lie.LieLagrangian`) or a
         :class:`~msvi.lie.rectangle.LieRectangleLagrangian`, with the beam's constants as its
         ``params``: every beam of the same cell, retraction and gravity (zero or not) shares
-        the compiled marches."""
+        the compiled marches. On triangles its strain origin is ``E6``
+        (:class:`~msvi.lie.LieLagrangian`'s ``origin``): the density is written in
+        ``η - E6``, so that a space march carries the axial strain with all its digits."""
         invariant = not any(self.gravity)
         cayley = isinstance(self.retraction, Cayley)
         if self.quadrature != "triangle":
@@ -138,7 +146,7 @@ class Beam:
                 params=self.params)
         return LieLagrangian(beam_density, self.retraction, invariant=invariant,
                              name=self.name, closed_form_step=CayleyBeamStep() if cayley else None,
-                             params=self.params)
+                             params=self.params, origin=(None, tuple(E6)))
 
     @functools.cached_property
     def params(self) -> BeamParams:

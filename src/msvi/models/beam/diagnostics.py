@@ -106,10 +106,12 @@ def space_energy(beam: Beam, grid: Grid, g, magnitudes: bool = False) -> np.ndar
     return energy_and_scale(beam, grid, g, space=True)[int(bool(magnitudes))]
 
 
-def momentum_maps(beam: Beam, grid: Grid, g, xi=None, eta=None):
+def momentum_maps(beam: Beam, grid: Grid, g, xi=None, eta=None, deviations: bool = False):
     """``(J_L, J_N, J_L scale, J_N scale)``: ``J_L^+`` per level ``(N, 6)`` and ``J_N^+`` per
     slice ``(A, 6)``, with the sums of the magnitudes of their terms. Pass the ``xi``
-    (``eta``) of a time (space) march to use the rates it solved for."""
+    (``eta``) of a time (space) march to use the rates it solved for; on triangles, with
+    ``deviations=True`` they are the deviations from the density's origin (a space march's
+    ``info["eta_deviation"]``, ``η - E6`` with all its digits)."""
     if beam.quadrature != "triangle":
         from ...grid import RECTANGLE
         from ...lie.rectangle import rectangle_momentum_maps
@@ -118,7 +120,7 @@ def momentum_maps(beam: Beam, grid: Grid, g, xi=None, eta=None):
         _, JL, sl = time_momenta(J, RECTANGLE)
         _, JN, sn = space_momenta(J, RECTANGLE)
         return np.asarray(JL), np.asarray(JN), np.asarray(sl), np.asarray(sn)
-    J = lie_momentum_maps(beam.lagrangian, grid, g, xi=xi, eta=eta)
+    J = lie_momentum_maps(beam.lagrangian, grid, g, xi=xi, eta=eta, deviations=deviations)
     _, JL, sl = time_momenta(J)
     _, JN, sn = space_momenta(J)
     return np.asarray(JL), np.asarray(JN), np.asarray(sl), np.asarray(sn)
