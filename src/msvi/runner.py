@@ -21,7 +21,8 @@ import numpy as np
 
 from .config import BeamConfig, ScalarConfig, as_dict, build, to_toml
 from .errors import NewtonError
-from .safety import (GROWTH_FACTOR, InputError, OutputError, OutputFolder, check_initial_beam,
+from .safety import (GROWTH_FACTOR, InputError, MarchGuard, MarchStopped, OutputError,
+                     OutputFolder, check_initial_beam,
                      check_memory, check_stability, first_growth, first_inadmissible,
                      first_nonfinite)
 
@@ -155,6 +156,16 @@ def _stop_at_growth(summary: dict, solution, grid, direction: str, method: str,
     return _cut(summary, solution, grid, direction, method, found)
 
 
+def _stopped_unexplained(summary: dict) -> None:
+    """A march the guard stopped is a failure even if the checks after it, on the levels
+    kept, found nothing to say (they make the same checks: this is not expected)."""
+    if "stopped_after_level" in summary and summary["status"] == "ok":
+        k = summary["stopped_after_level"]
+        summary.update(status="failed", failure={
+            "kind": "stopped", "message": f"the march was stopped after level (slice) {k} by "
+                                          f"the checks of what it computed (docs/safety.md)"})
+
+
 def _refuse_nonfinite(summary: dict, dataset) -> bool:
     """Record in ``summary`` the variables (and summary figures) that are not finite; True
     when there are some: then no result file is written, only ``summary.json``."""
@@ -246,16 +257,18 @@ class _Chunks:
     """Called after every chunk of a march: progress, solver details, checkpoints."""
 
     def __init__(self, total: int, first: int, progress: bool, log: Callable[[str], None] | None,
-                 checkpoint: Callable | None, unit: str):
+                 checkpoint: Callable | None, unit: str, guard: MarchGuard | None = None):
         from tqdm import tqdm
 
         self.bar = tqdm(total=total, initial=first, unit=unit, disable=not progress, delay=1.0,
                         dynamic_ncols=True, leave=False)
-        self.done, self.log, self.checkpoint = first, log, checkpoint
+        self.done, self.log, self.checkpoint, self.guard = first, log, checkpoint, guard
         self.clock = time.perf_counter()
 
     def __call__(self, state) -> None:
         steps = state.level - 1
+        if self.guard is not None:      # a bad level stops the march (before its checkpoint)
+            self.guard(state)
         if self.checkpoint is not None:
             self.checkpoint(state)
         if self.log is not None:
@@ -313,8 +326,9 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
         _write(out, lambda: write_checkpoint(checkpoint_path, state, text, _version()))
 
     total = (grid.N if time_march else grid.A) - 1
+    guard = MarchGuard(grid, scenario.direction, start_level, beam=scenario.beam)
     chunks = _Chunks(total, start_level - 1, progress, log, save if time_march else None,
-                     "step" if time_march else "slice")
+                     "step" if time_march else "slice", guard)
     summary = {"scenario": config.name, "description": config.description, "model": "beam",
                "msvi_version": _version(), "direction": scenario.direction, "status": "ok",
                "material": scenario.beam.material.name, "section": scenario.beam.section.name,
@@ -332,6 +346,9 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
             clock = time.perf_counter()     # the march's time (the truth's is its own)
         with np.errstate(all="ignore"):     # what overflows is found and reported below
             solution = scenario.run(on_chunk=chunks, **options)
+    except MarchStopped as stop:            # the levels are cut and reported below
+        summary["stopped_after_level"] = int(guard.done)
+        solution = _partial(grid, stop.levels, scenario.direction, method, {})
     except NewtonError as err:
         summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
                                                  "iterations": err.iterations,
@@ -348,6 +365,7 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
                                   "the configurations g")
     solution = _stop_at_inadmissible(summary, solution, grid, scenario.beam,
                                      scenario.direction, method)
+    _stopped_unexplained(summary)
     dataset = None
     if solution is not None:
         summary["steps_computed"] = int((solution.grid.N if time_march else solution.grid.A) - 1)
@@ -523,12 +541,20 @@ def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log, 
                "direction": scenario.direction, "status": "ok",
                "N": grid.N, "A": grid.A, "dt": grid.dt, "ds": grid.ds, **extra}
     total = (grid.N if scenario.direction == "time" else grid.A) - 1
+    prescribed = tuple(side != "natural" for side in scenario.sides)
+    guard = MarchGuard(grid, scenario.direction, growth=(prescribed, float(config.field.c)))
     chunks = _Chunks(total, 0, progress, log, None,
-                     "step" if scenario.direction == "time" else "slice")
+                     "step" if scenario.direction == "time" else "slice", guard)
     clock = time.perf_counter()
     try:
         with np.errstate(all="ignore"):     # what overflows is found and reported below
             solution = scenario.run(on_chunk=chunks)
+    except MarchStopped as stop:            # the levels are cut and reported below
+        summary["stopped_after_level"] = int(guard.done)
+        levels = stop.levels       # (the march's field has a trailing axis of length 1)
+        levels = levels.reshape(levels.shape[:2]) if levels[0, 0].size == 1 else levels
+        solution = _partial(grid, levels, scenario.direction,
+                            f"{scenario.direction} stepping", {})
     except NewtonError as err:
         summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
                                                  "iterations": err.iterations,
@@ -541,9 +567,9 @@ def _run_scalar(config: ScalarConfig, scenario, out: Path, progress: bool, log, 
     solution = _stop_at_nonfinite(summary, solution, grid, scenario.direction,
                                   f"{scenario.direction} stepping", "the field phi")
     solution = _stop_at_growth(summary, solution, grid, scenario.direction,
-                               f"{scenario.direction} stepping",
-                               tuple(side != "natural" for side in scenario.sides),
+                               f"{scenario.direction} stepping", prescribed,
                                float(config.field.c))
+    _stopped_unexplained(summary)
     dataset = None
     if solution is not None:
         if solution.residual.size:

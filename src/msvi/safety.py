@@ -19,7 +19,9 @@ After the march, :func:`first_nonfinite` finds the first level (slice) holding a
 is not finite, :func:`first_inadmissible` the first level of a beam whose strains or rates
 leave the admissible range (:data:`BEAM_RANGES`), and :func:`first_growth` the first level of a
 scalar field beyond the growth bound of its initial and side data (:func:`growth_bound`), so
-that nothing non-finite, inadmissible or blown up is written as if it were a result.
+that nothing non-finite, inadmissible or blown up is written as if it were a result. The
+same checks run while the march runs, after each chunk of steps (:class:`MarchGuard`): a
+march that produced a bad level stops at the end of that chunk instead of going on to ``N``.
 """
 
 from __future__ import annotations
@@ -33,8 +35,9 @@ import numpy as np
 
 __all__ = ["InputError", "OutputError", "memory_estimate", "available_memory", "check_memory",
            "stability_problem", "check_stability", "OutputFolder", "first_nonfinite",
-           "first_inadmissible", "check_initial_beam", "growth_bound", "first_growth", "BEAM_RANGES", "GROWTH_FACTOR",
-           "LOCK", "BYTES_PER_NODE"]
+           "first_inadmissible", "check_initial_beam", "growth_bound", "first_growth",
+           "MarchGuard", "MarchStopped", "BEAM_RANGES", "GROWTH_FACTOR", "LOCK",
+           "BYTES_PER_NODE"]
 
 LOCK = ".msvi.lock"
 
@@ -493,3 +496,81 @@ def first_growth(phi, grid, direction: str, prescribed: tuple[bool, bool], c: fl
     other = int(np.argmax(np.where(np.isfinite(row), row, np.inf)))
     node = [other, level] if axis == 1 else [level, other]
     return {"level": level, "node": node, "value": float(a[node[0], node[1]]), "bound": bound}
+
+
+# -- the same checks while the march runs --------------------------------------------------
+
+
+class MarchStopped(Exception):
+    """Raised by a :class:`MarchGuard` from the progress callback of a march: the levels
+    (slices) computed so far, ``levels`` in the grid frame (``(k+1, A+1, ...)`` for time
+    stepping, ``(N+1, k+1, ...)`` for space stepping), hold a bad one; the march stops at the
+    end of the chunk that produced it instead of going on to ``N`` (``A``)."""
+
+    def __init__(self, levels: np.ndarray, reason: str):
+        super().__init__(reason)
+        self.levels = levels
+
+
+class MarchGuard:
+    """Called after each chunk of a march with what the march reports (a
+    :class:`~msvi.lie.march_state.MarchState`, or a
+    :class:`~msvi.solvers.progress.Progress` with its ``field``): raises
+    :class:`MarchStopped` when the levels of the chunk hold a value that is not finite, a
+    beam's strain or rate outside :data:`BEAM_RANGES` (``beam`` given), or a scalar field
+    beyond its growth bound (``growth = (prescribed, c)``). The checks are those made after
+    the march (:func:`first_nonfinite`, :func:`first_inadmissible`, :func:`first_growth`),
+    which then cut the outputs and say what was found: the guard only saves the steps that
+    a run would compute past a blow-up.
+
+    A beam's chunk is checked on a window of the last ``chunk + 2`` levels (one compiled
+    program of the rates for the whole run); a scalar field's growth on all the levels so far,
+    against the bound of the data so far (as the check after a march that stopped there)."""
+
+    def __init__(self, grid, direction: str, first_level: int = 1, beam=None,
+                 growth: tuple[tuple[bool, bool], float] | None = None):
+        self.grid, self.direction, self.beam, self.growth = grid, direction, beam, growth
+        self.done = first_level        # levels 0..done are checked (or are data)
+        self.window = None
+
+    def _field(self, report):
+        field = getattr(report, "g", None)
+        return getattr(report, "field", None) if field is None else field
+
+    def __call__(self, report) -> None:
+        field = self._field(report)
+        level = int(report.level)
+        if field is None or level <= self.done:
+            return
+        space = self.direction == "space"
+        new = field[self.done + 1: level + 1]
+        found = first_nonfinite(new) is not None
+        if not found and self.beam is not None:
+            found = self._beam_window(field, level, space)
+        if not found and self.growth is not None:
+            import dataclasses
+
+            prescribed, c = self.growth
+            so_far = np.swapaxes(field[: level + 1], 0, 1) if space else field[: level + 1]
+            short = dataclasses.replace(self.grid, **{"A" if space else "N": level})
+            found = first_growth(so_far, short, self.direction, prescribed, c) is not None
+        self.done = level
+        if found:
+            levels = np.array(field[: level + 1])
+            raise MarchStopped(np.swapaxes(levels, 0, 1) if space else levels,
+                               f"a bad {'slice' if space else 'level'} before "
+                               f"{'a' if space else 'j'} = {level}")
+
+    def _beam_window(self, field, level: int, space: bool) -> bool:
+        import dataclasses
+
+        if self.window is None:
+            self.window = level - self.done + 2    # the chunk's new levels, and two before
+        total = (self.grid.A if space else self.grid.N) + 1
+        if self.window >= total:    # one chunk for the whole march: the check after it
+            return False
+        w = min(self.window, level + 1)
+        window = np.asarray(field[level + 1 - w: level + 1])
+        g = np.swapaxes(window, 0, 1) if space else window
+        short = dataclasses.replace(self.grid, **{"A" if space else "N": w - 1})
+        return first_inadmissible(self.beam, short, g, self.direction) is not None

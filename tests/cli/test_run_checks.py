@@ -1,7 +1,8 @@
 """Never silently wrong (issue 20), the checks on what a march computed: a beam whose strains
 or rates leave the admissible range (refused in the initial data with exit 2, flagged during
-a run with exit 1 and the node: ``-m slow``, a beam run of about 30 s each), and a scalar field that grows beyond the bound of its data
-(exit 1 at the first level beyond it). Each check is shown triggered and just inside its
+a run with exit 1 and the node: ``-m slow``, a beam run of about 30 s each), and a scalar
+field that grows beyond the bound of its data (exit 1 at the first level beyond it); the
+march itself stops after the chunk that produced a bad level. Each check is shown triggered and just inside its
 limit (docs/safety.md)."""
 
 from __future__ import annotations
@@ -215,6 +216,53 @@ def test_a_forced_wave_that_overflows_stops_at_the_growth_bound(tmp_path):
     assert summary["failure"]["kind"] == "growth"
     no_nonfinite_written(out)
     assert read_netcdf(out / "solution.nc")["phi"].shape[0] == 9
+
+
+def test_a_long_unstable_wave_is_stopped_after_the_chunk_that_grew(tmp_path):
+    """The wave of the test above over 20 000 steps in chunks of 16: the march stops after
+    the first chunk that holds a level beyond the bound (level 17) instead of marching on to
+    j = 20 000. The bound is that of the march so far (``D`` = the 1.7 s marched, not the
+    2000 s asked for), as for any march that stopped early: level 11 is beyond it; the
+    outputs hold levels 0..10."""
+    out = tmp_path / "out"
+    data = wave_spec(dt=0.1, N=20000)
+    data["march"]["chunk"] = 16
+    result, seconds = invoke("run", write(tmp_path, data), "--out", out, "--force", "-q")
+    assert result.exit_code == 1, result.output
+    assert "grew beyond the bound of its initial and side data at level j = 11" in result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stopped_after_level"] == 17 and summary["failure"]["kind"] == "growth"
+    # below the bound of the 40-step run above (D = 4 s there)
+    assert summary["failure"]["bound"] < 2.2100030903603233e7
+    no_nonfinite_written(out)
+    assert read_netcdf(out / "solution.nc")["phi"].shape[0] == 11
+
+
+def test_the_guard_stops_a_beam_march_at_the_chunk_of_an_inadmissible_level():
+    """:class:`MarchGuard` on the reports of a beam march: levels admissible up to the chunk
+    that holds a stretch ``Γ3 < 0``, which raises with the levels so far (grid frame); a
+    space march's slices are checked in the transposed frame."""
+    from msvi.lie.march_state import MarchState
+    from msvi.safety import MarchGuard, MarchStopped
+
+    g = np.broadcast_to(np.eye(4), (GRID.N + 1, GRID.A + 1, 4, 4)).copy()
+    g[..., 2, 3] = GRID.ds * np.arange(GRID.A + 1)          # straight, unstrained
+    bad = g.copy()
+    bad[4:, 2, 2, 3] = bad[4:, 1, 2, 3] - 0.1 * GRID.ds    # Γ3 = -0.1 on segment 1, j >= 4
+
+    def report(field, level):
+        return MarchState(level, field[: level + 1], None, None, None, ())
+
+    guard = MarchGuard(GRID, "time", beam=BEAM)
+    guard(report(bad, 3))                                   # levels 2, 3: admissible
+    with pytest.raises(MarchStopped) as info:
+        guard(report(bad, 4))
+    assert info.value.levels.shape == (5, GRID.A + 1, 4, 4) and guard.done == 4
+    np.testing.assert_array_equal(info.value.levels, bad)
+    space = MarchGuard(GRID, "space", beam=BEAM)
+    space(report(np.swapaxes(g, 0, 1), 2))
+    space(report(np.swapaxes(g, 0, 1), GRID.A))              # all admissible: no stop
+    assert space.done == GRID.A
 
 
 def test_a_forced_wave_just_beyond_its_courant_bound_that_stays_bounded_exits_0(tmp_path):

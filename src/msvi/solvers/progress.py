@@ -14,8 +14,10 @@ __all__ = ["Progress"]
 class Progress(NamedTuple):
     """What ``on_chunk`` of a vector-space march receives after each chunk: the levels
     ``0..level`` are computed (march frame); ``residual``, ``iterations``: those of the steps
-    ``1..level-1``."""
+    ``1..level-1``; ``field``: the levels ``0..level`` themselves, ``(level+1, A+1, *F)`` in
+    the march frame (a view of the march's own array: copy what is kept beyond the call)."""
 
     level: int
     residual: np.ndarray
     iterations: np.ndarray
+    field: np.ndarray | None = None

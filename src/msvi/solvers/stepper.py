@@ -109,8 +109,9 @@ class Stepper(abc.ABC):
 
     def checkpoint(self, plan, level, field, rates, residual, iterations, state):
         """What the progress callback ``on_chunk`` receives after a chunk: by default a
-        :class:`~msvi.solvers.progress.Progress` (the level reached, the per-step tests)."""
-        return Progress(level, residual, iterations)
+        :class:`~msvi.solvers.progress.Progress` (the level reached, the per-step tests,
+        the levels computed)."""
+        return Progress(level, residual, iterations, field)
 
     def check_resume(self, plan, resume, first, second) -> None:
         """Refuse (``ValueError``) a state ``resume`` that is not one of this march."""

@@ -38,16 +38,17 @@ def _rectangle_rates(beam, grid, g):
     return g, velocities(beam.lagrangian, grid, g), strains(beam.lagrangian, grid, g)
 
 
+@jax.jit
+def _both_rates(lagrangian, grid: Grid, g):
+    return velocities(lagrangian, grid, g), strains(lagrangian, grid, g)
+
+
 def rates(beam: Beam, grid: Grid, g) -> tuple[np.ndarray, np.ndarray]:
     """The velocities ``ξ`` ``(N, A+1, 6)`` and strains ``η`` ``(N+1, A, 6)`` of the field
     ``g`` (4.2), on the time and space edges of the beam's cells."""
-    def both(g):
-        if beam.quadrature != "triangle":
-            return _rectangle_rates(beam, grid, g)[1:]
-        return velocities(beam.lagrangian, grid, g), strains(beam.lagrangian, grid, g)
-
-    # one compiled program (about 1 s) rather than the operations one by one (about 10 s)
-    xi, eta = jax.jit(both)(jnp.asarray(g, dtype=jnp.float64))
+    # one compiled program (about 1 s) rather than the operations one by one (about 10 s),
+    # compiled once per shape and cell: the density and the grid are its data
+    xi, eta = _both_rates(beam.lagrangian, grid, jnp.asarray(g, dtype=jnp.float64))
     return np.asarray(xi), np.asarray(eta)
 
 
