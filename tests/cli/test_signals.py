@@ -1,0 +1,83 @@
+"""``msvi run`` as a separate process, interrupted or short of room (issue 20): Ctrl-C
+(SIGINT) during the march exits 130 with one line and no traceback, never a segmentation
+fault (it did in 4 of 8 tries); a file system that refuses the outputs half written exits 1,
+says so, and leaves no temporary file. Real processes, real signals and a real limit on the
+size of the files written (``RLIMIT_FSIZE``: the writes fail with ``EFBIG``, as on a full
+disk with ``ENOSPC``)."""
+
+from __future__ import annotations
+
+import os
+import resource
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import tomli_w
+
+from msvi.config import as_dict, builtin_config
+
+MSVI = [sys.executable, "-c", "import sys; from msvi.cli import main; sys.exit(main())"]
+
+
+def long_wave(tmp_path: Path, N: int = 100_000) -> Path:
+    """The wave on 200 elements over ``N`` steps (stable: c Δt/Δs = 0.5), in chunks of 64
+    (about 0.01 s each: 100 000 steps take some 15 s)."""
+    data = as_dict(builtin_config("wave"))
+    data["grid"].update({"N": N, "A": 200, "dt": 0.0025, "ds": 0.005})
+    data["march"]["chunk"] = 64
+    path = tmp_path / "wave.toml"
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+def interrupted_run(tmp_path: Path, k: int) -> tuple[int, str]:
+    """Start a run, wait for its ``k``-th chunk report, send SIGINT: ``(status, stderr)``."""
+    out = tmp_path / f"out{k}"
+    child = subprocess.Popen([*MSVI, "run", str(long_wave(tmp_path)), "--out", str(out), "-v"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines, reports = [], 0
+    for line in child.stderr:
+        lines.append(line)
+        reports += line.startswith("msvi: steps ")
+        if reports >= k:
+            child.send_signal(signal.SIGINT)
+            break
+    stdout, rest = child.communicate(timeout=120)
+    return child.returncode, "".join(lines) + rest + stdout
+
+
+@pytest.mark.parametrize("k", [2])
+def test_ctrl_c_during_the_march_exits_130_without_traceback(tmp_path, k):
+    status, output = interrupted_run(tmp_path, k)
+    assert status == 130, (status, output[-2000:])
+    assert "interrupted" in output and "Traceback" not in output
+    assert "internal error" not in output
+
+
+@pytest.mark.slow
+def test_ctrl_c_never_ends_in_a_segmentation_fault(tmp_path):
+    """Eight interrupts after 1..8 chunks: every one exits 130."""
+    statuses = [interrupted_run(tmp_path, k)[0] for k in range(1, 9)]
+    assert statuses == [130] * 8, statuses
+
+
+def _limit_file_size():
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)       # a failed write, not a killed process
+    resource.setrlimit(resource.RLIMIT_FSIZE, (200 * 1024, 200 * 1024))
+
+
+def test_outputs_that_do_not_fit_exit_1_saying_so_and_leave_no_temporary(tmp_path):
+    """Files limited to 200 KiB: solution.nc (about 650 KiB) fails half written. Exit 1 with
+    the path and the reason; no traceback, no segmentation fault, no ``.tmp`` file left."""
+    out = tmp_path / "out"
+    child = subprocess.run([*MSVI, "run", str(long_wave(tmp_path, N=400)), "--out", str(out),
+                            "-q"], capture_output=True, text=True, preexec_fn=_limit_file_size,
+                           timeout=300)
+    output = child.stdout + child.stderr
+    assert child.returncode == 1, (child.returncode, output[-2000:])
+    assert "writing the outputs into" in output and "File too large" in output
+    assert "Traceback" not in output and "internal error" not in output
+    assert not [p for p in os.listdir(out) if p.endswith(".tmp")], os.listdir(out)
