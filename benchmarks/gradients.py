@@ -17,21 +17,24 @@ On the shipped rubber cantilever (40 triangle elements, closed-form step, dt = 1
 
 from __future__ import annotations
 
-import argparse
-import subprocess
-import sys
 import time
 
-import jax
-import jax.numpy as jnp
-import numpy as np
+STARTED = time.perf_counter()       # before the imports: the identification's wall time
 
-import msvi
-from msvi import Grid
-from msvi.lie import Cayley, se3
-from msvi.models.beam import Beam, CrossSection, Material, from_strain
-from msvi.models.beam.params import section_params
-from msvi.models.beam.scenarios import HORIZONTAL
+import argparse  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import msvi  # noqa: E402
+from msvi import Grid  # noqa: E402
+from msvi.lie import Cayley, se3  # noqa: E402
+from msvi.models.beam import Beam, CrossSection, Material, from_strain  # noqa: E402
+from msvi.models.beam.params import section_params  # noqa: E402
+from msvi.models.beam.scenarios import HORIZONTAL  # noqa: E402
 
 RUBBER = {"E": 1e6, "G": 1e6 / 2.9, "rho": 1100.0}
 
@@ -100,10 +103,11 @@ def batch_cost(repeat, size):
           f"one vmapped flow {t_vec:.3f} s, ratio {t_seq / t_vec:.2f}")
 
 
-def fit_time():
-    start = time.perf_counter()
+def fit_time(started: float):
+    """The identification in this fresh process: ``started`` is the clock before the imports."""
     from msvi.inverse import beam_parameters, least_squares
 
+    imported = time.perf_counter()
     beam, grid, g0 = cantilever(20, 1000)
     xi = np.zeros((grid.A + 1, 6))
     xi[:, 2] = 20.0 * grid.positions / grid.L
@@ -115,12 +119,18 @@ def fit_time():
 
     model = beam_parameters(beam, grid, g0, g1, left=g0[0], names=("E", "G"),
                             observe=observe, closed_form=True)
+    ready = time.perf_counter()
+    # the measurements: the model at the true constants (a forward march, compiled here)
     data = np.asarray(jax.jit(model)(jnp.array([RUBBER["E"], RUBBER["G"]])))
+    measured = time.perf_counter()
     fit = least_squares(model, data, {"E": 1.3 * RUBBER["E"], "G": 0.7 * RUBBER["G"]})
-    wall = time.perf_counter() - start
+    done = time.perf_counter()
     errors = {n: float(e / RUBBER[n] - 1) for n, e in zip(fit.names, fit.estimate, strict=True)}
-    print(f"identification of E, G (20 elements, 1000 steps, start 30% off): {wall:.1f} s wall "
-          f"including compilation, {fit.evaluations} evaluations, relative errors {errors}")
+    print(f"identification of E, G (20 elements, 1000 steps, start 30% off), a fresh process: "
+          f"{done - started:.1f} s wall in all: imports {imported - started:.1f} s, the beam "
+          f"and its model {ready - imported:.1f} s, the synthetic measurements "
+          f"{measured - ready:.1f} s, the fit {done - measured:.1f} s (its compilation "
+          f"included); {fit.evaluations} evaluations, relative errors {errors}")
 
 
 def main():
@@ -130,7 +140,7 @@ def main():
     parser.add_argument("--fit-only", action="store_true")
     args = parser.parse_args()
     if args.fit_only:
-        fit_time()
+        fit_time(STARTED)
         return
     gradient_cost(args.repeat)
     batch_cost(args.repeat, args.batch)

@@ -155,8 +155,9 @@ class LieLagrangian(OnGroup):
             raise ValueError(f"density {self.name!r} must return a scalar, got shape "
                              f"{getattr(out, 'shape', type(out).__name__)}")
         rng = np.random.default_rng(4)
-        mixed = jax.jacfwd(jax.grad(lambda x, e: self(jnp.eye(n), x, e, 0.3, 0.7), argnums=0),
-                           argnums=1)
+        # one compiled program (not the operations one by one, a compilation each)
+        mixed = jax.jit(jax.jacfwd(jax.grad(lambda x, e: self(jnp.eye(n), x, e, 0.3, 0.7),
+                                            argnums=0), argnums=1))
         for _ in range(2):
             block = np.asarray(mixed(jnp.asarray(rng.standard_normal(d)) * 0.1,
                                      jnp.asarray(rng.standard_normal(d)) * 0.1))

@@ -373,3 +373,12 @@ def check(g, name: str = "g", atol: float = 1e-10):
         )
     so3.check_rotation(arr[..., :3, :3], name=f"rotation block of {name}", atol=atol)
     return jnp.asarray(g)
+
+
+# Each function compiled whole: on concrete arrays (the set-up of initial data, checks, the
+# diagnostics) it runs as one XLA program instead of operation by operation, which costs a
+# compilation of every operation on its first call; inside a trace it is inlined.
+for _name in ("hat", "vee", "compose", "inverse", "Ad", "ad", "coAd", "coad", "exp", "log",
+              "dexp", "dexp_inv", "cay", "cay_inv", "dcay", "dcay_inv"):
+    globals()[_name] = jax.jit(globals()[_name])
+del _name

@@ -481,3 +481,12 @@ def check_rotation(R, name: str = "R", atol: float = 1e-10):
             f"det R = {det[idx]:.15g} (atol = {atol:g})"
         )
     return jnp.asarray(R)
+
+
+# Each function compiled whole: on concrete arrays (the set-up of initial data, checks, the
+# diagnostics) it runs as one XLA program instead of operation by operation, which costs a
+# compilation of every operation on its first call; inside a trace it is inlined.
+for _name in ("hat", "vee", "compose", "inverse", "Ad", "ad", "coAd", "coad", "exp", "log",
+              "dexp", "dexp_inv", "cay", "cay_inv", "dcay", "dcay_inv"):
+    globals()[_name] = jax.jit(globals()[_name])
+del _name
