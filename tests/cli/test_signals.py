@@ -8,7 +8,6 @@ disk with ``ENOSPC``)."""
 from __future__ import annotations
 
 import os
-import resource
 import signal
 import subprocess
 import sys
@@ -64,18 +63,21 @@ def test_ctrl_c_never_ends_in_a_segmentation_fault(tmp_path):
     assert statuses == [130] * 8, statuses
 
 
-def _limit_file_size():
-    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)       # a failed write, not a killed process
-    resource.setrlimit(resource.RLIMIT_FSIZE, (200 * 1024, 200 * 1024))
+#: the command with files limited to 200 KiB (set in the child itself: no ``preexec_fn``, which
+#: would fork the multithreaded test process); SIGXFSZ ignored, so that a write beyond the
+#: limit fails instead of killing the process
+LIMITED = [sys.executable, "-c",
+           "import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
+           "resource.setrlimit(resource.RLIMIT_FSIZE, (200 * 1024, 200 * 1024)); "
+           "from msvi.cli import main; sys.exit(main())"]
 
 
 def test_outputs_that_do_not_fit_exit_1_saying_so_and_leave_no_temporary(tmp_path):
     """Files limited to 200 KiB: solution.nc (about 650 KiB) fails half written. Exit 1 with
     the path and the reason; no traceback, no segmentation fault, no ``.tmp`` file left."""
     out = tmp_path / "out"
-    child = subprocess.run([*MSVI, "run", str(long_wave(tmp_path, N=400)), "--out", str(out),
-                            "-q"], capture_output=True, text=True, preexec_fn=_limit_file_size,
-                           timeout=300)
+    child = subprocess.run([*LIMITED, "run", str(long_wave(tmp_path, N=400)), "--out",
+                            str(out), "-q"], capture_output=True, text=True, timeout=300)
     output = child.stdout + child.stderr
     assert child.returncode == 1, (child.returncode, output[-2000:])
     assert "writing the outputs into" in output and "File too large" in output
