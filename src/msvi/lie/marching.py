@@ -136,9 +136,9 @@ def lie_space_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, initial
     strains ``η_a^j`` ``(N, A, dim)`` solved for; for a density with a strain origin ``η°``
     (the beam's ``E6``) also ``info["eta_deviation"]``, the deviations ``η - η°`` the march
     solved for, with all their digits (pass them to the momentum maps:
-    :func:`msvi.lie.lie_momentum_maps` with ``deviations=True``). ``on_chunk(state)`` is called after each
-    ``chunk`` of slices with the :class:`MarchState` of the transposed march (its ``level``
-    is the slice ``a`` reached). Rectangle densities go to
+    :func:`msvi.lie.lie_momentum_maps` with ``deviations=True``). ``on_chunk(state)`` is
+    called after each ``chunk`` of slices with the :class:`MarchState` of the transposed
+    march (its ``level`` is the slice ``a`` reached). Rectangle densities go to
     :func:`msvi.lie.rectangle_marching.rectangle_space_stepping`."""
     g0, g1 = check_group_march(lagrangian, (LieLagrangian, LieRectangleLagrangian), grid, g0,
                                g1, rtol=rtol, max_iter=max_iter, chunk=chunk,
