@@ -24,7 +24,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from msvi.lie import so3
-from msvi.lie.so3 import _coefficients, _float, _hat_hat, _hat_sq, _rt_matvec, _sq
+from msvi.lie.so3 import (_coefficients, _compile_whole, _float, _hat_hat, _hat_sq,
+                          _rt_matvec, _sq)
 
 __all__ = [
     "dim",
@@ -375,10 +376,4 @@ def check(g, name: str = "g", atol: float = 1e-10):
     return jnp.asarray(g)
 
 
-# Each function compiled whole: on concrete arrays (the set-up of initial data, checks, the
-# diagnostics) it runs as one XLA program instead of operation by operation, which costs a
-# compilation of every operation on its first call; inside a trace it is inlined.
-for _name in ("hat", "vee", "compose", "inverse", "Ad", "ad", "coAd", "coad", "exp", "log",
-              "dexp", "dexp_inv", "cay", "cay_inv", "dcay", "dcay_inv"):
-    globals()[_name] = jax.jit(globals()[_name])
-del _name
+_compile_whole(globals())   # one program per function and shape (so3._compile_whole)

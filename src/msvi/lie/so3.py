@@ -483,10 +483,18 @@ def check_rotation(R, name: str = "R", atol: float = 1e-10):
     return jnp.asarray(R)
 
 
-# Each function compiled whole: on concrete arrays (the set-up of initial data, checks, the
-# diagnostics) it runs as one XLA program instead of operation by operation, which costs a
-# compilation of every operation on its first call; inside a trace it is inlined.
-for _name in ("hat", "vee", "compose", "inverse", "Ad", "ad", "coAd", "coad", "exp", "log",
-              "dexp", "dexp_inv", "cay", "cay_inv", "dcay", "dcay_inv"):
-    globals()[_name] = jax.jit(globals()[_name])
-del _name
+#: the functions of a group module compiled whole (:func:`_compile_whole`)
+_COMPILED = ("hat", "vee", "compose", "inverse", "Ad", "ad", "coAd", "coad", "exp", "log",
+             "dexp", "dexp_inv", "cay", "cay_inv", "dcay", "dcay_inv")
+
+
+def _compile_whole(namespace: dict) -> None:
+    """Replace the functions :data:`_COMPILED` of a group module's ``namespace`` by their
+    ``jax.jit``: on concrete arrays (the set-up of initial data, checks, the diagnostics) each
+    runs as one XLA program instead of operation by operation, which costs a compilation of
+    every operation on its first call; inside a trace it is inlined."""
+    for name in _COMPILED:
+        namespace[name] = jax.jit(namespace[name])
+
+
+_compile_whole(globals())
