@@ -218,3 +218,58 @@ def test_midpoint_failure_names_the_node_and_keeps_the_levels():
     j, a = info.value.node
     assert j == 1 and 0 <= a <= grid.A and info.value.residual > 1e-12
     assert info.value.phi.shape == (2, grid.A + 1, 4, 4)
+
+
+def arctan_system(n):
+    """``atan(z_a) + 0.05 (z_{a-1} + z_{a+1}) = r_a``: Newton's method from ``z = 3``
+    overshoots and diverges (the classic failure of an undamped Newton step)."""
+    r = 0.5 + 0.1 * jnp.sin(jnp.arange(n, dtype=jnp.float64))[:, None]
+
+    def equation(z):
+        side = jnp.pad(z[:-1], [(1, 0), (0, 0)]) + jnp.pad(z[1:], [(0, 1), (0, 0)])
+        e = jnp.arctan(z) + 0.05 * side - r
+        return e, jnp.max(jnp.abs(r), axis=1) + jnp.max(jnp.abs(jnp.arctan(z)), axis=1)
+
+    def blocks(z):
+        coupling = jnp.broadcast_to(0.05 * jnp.eye(1), (n, 1, 1))
+        return coupling, (1.0 / (1.0 + z ** 2))[:, :, None], coupling
+
+    return equation, blocks
+
+
+def test_globalized_iteration_converges_where_newton_diverges():
+    """The natural monotonicity test cuts the overshooting Newton steps back
+    (``globalized=True``) and reaches the root that Newton finds from a near start; a
+    Jacobian of another system given to it is discarded at its first failed step."""
+    n = 9
+    equation, blocks = arctan_system(n)
+    far = jnp.full((n, 1), 3.0)
+    ref = newton_banded(equation, jnp.full((n, 1), 0.5), 1e-12, 40)
+    plain = chord_banded(equation, blocks, far, 1e-12, 40)
+    assert float(jnp.max(jnp.abs(plain.z))) >= 1e3       # diverged (atan(z) is bounded)
+    res = chord_banded(equation, blocks, far, 1e-12, 40, globalized=True)
+    assert bool(jnp.all(res.converged)) and bool(jnp.all(ref.converged))
+    assert float(jnp.max(res.residual)) <= 1e-12
+    assert float(jnp.max(jnp.abs(res.z - ref.z))) <= 1e-11
+    e, s = equation(res.z)
+    assert float(jnp.max(jnp.max(jnp.abs(e), axis=1) / s)) <= 1e-12
+    other, other_blocks = arctan_system(n)
+    stale = chord_banded(other, other_blocks, -far, 1e-12, 40, globalized=True).jacobian
+    mended = chord_banded(equation, blocks, far, 1e-12, 40, globalized=True, jacobian=stale,
+                          refactor=False)
+    assert bool(jnp.all(mended.converged))
+    assert float(jnp.max(jnp.abs(mended.z - ref.z))) <= 1e-11
+
+
+@pytest.mark.parametrize("k", [0.3, 4.0])
+def test_globalized_iteration_where_the_chord_iteration_contracts(k):
+    """Where the plain iteration converges, the globalized one reaches the same root to
+    the tolerance, at about the same number of evaluations."""
+    n, d = 17, 3
+    equation, blocks, _ = nonlinear_system(n, d, k, 7)
+    z0 = jnp.full((n, d), 1.5 if k > 1 else 0.0)
+    plain = chord_banded(equation, blocks, z0, 1e-12, 60)
+    res = chord_banded(equation, blocks, z0, 1e-12, 60, globalized=True)
+    assert bool(jnp.all(plain.converged)) and bool(jnp.all(res.converged))
+    assert float(jnp.max(jnp.abs(res.z - plain.z))) <= 1e-11 * float(jnp.max(jnp.abs(plain.z)))
+    assert int(res.iterations) <= int(plain.iterations) + 3, (res.iterations, plain.iterations)

@@ -344,7 +344,7 @@ def _banded_solve(plan, g, known, known_scale, target_xi, guess, jacobian, refac
     at the tested iterate. The plan is an argument, not a closure: its steps and ``params``
     may be traced, and are differentiated."""
     equation, blocks, carry, noise = _banded_functions(plan, g, known, known_scale, target_xi)
-    res = chord_banded(equation, blocks, guess, plan.rtol, plan.max_iter,
+    res = chord_banded(equation, blocks, guess, plan.rtol, plan.max_iter, globalized=True,
                        noise=noise(guess), jacobian=jacobian, refactor=refactor)
     up, up_scale = carry(res.z)
     return (res.z, up, up_scale, res.converged.astype(jnp.float64), res.residual,

@@ -25,6 +25,7 @@ iteration at the last finite iterate (the rows not converged there are reported 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -175,7 +176,8 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
                  jacobian: ChordJacobian | None = None,
                  refactor: jax.Array | bool = True,
                  first: tuple | None = None, unrolled: int = 0,
-                 aux: bool = False) -> BandedResult:
+                 aux: bool = False, globalized: bool = False,
+                 min_step: float = 2.0 ** -8) -> BandedResult:
     """The chord (simplified Newton) iteration for a block-tridiagonal system ``E(z) = 0``.
 
     ``equation(z) -> (E: (n, d), S: (n,))`` as for :func:`newton_banded`; ``blocks(z) ->
@@ -294,6 +296,12 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
             going, newton, (z, e, x, done, rel, it, jnp.asarray(False), passed))
         return result(z, done, rel, it, factors0, sums0, x)
 
+    if globalized:
+        return _globalized(evaluate, prepare, test, result, z0, e0, x0, factors0, sums0,
+                           done, rel, passed, fresh=(jnp.asarray(True) if first is not None
+                                                     or jacobian is None else refactor),
+                           max_iter=max_iter, refresh=refresh, min_step=min_step)
+
     def chord(state):
         z, e, _, factors, sums, _, _, worst, slow, it, _, _ = state
         # refactored at the iterate after a slow step: this step is then Newton's
@@ -307,6 +315,85 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
     z, _, x, factors, sums, done, rel, _, _, it, _, _ = jax.lax.while_loop(
         going, chord, (z0, e0, x0, factors0, sums0, done, rel, worst, jnp.asarray(False),
                        jnp.asarray(1), jnp.asarray(False), passed))
+    return result(z, done, rel, it, factors, sums, x)
+
+
+def _globalized(evaluate, prepare, test, result, z0, e0, x0, factors0, sums0, done0, rel0,
+                passed0, *, fresh, max_iter, refresh, min_step) -> BandedResult:
+    """The chord iteration of :func:`chord_banded` with ``globalized=True``: every step is
+    accepted by the natural monotonicity test (Deuflhard), on the corrections of the
+    factored Jacobian ``F`` in use,
+
+        Δ_k = F^{-1} E(z_k),   z_t = z_k - α Δ_k,   accepted when
+        ‖F^{-1} E(z_t)‖ <= (1 - α/4) ‖Δ_k‖,
+
+    a test invariant under a scaling of the rows (the relative residuals of the rows, which
+    saturate near 1 far from the solution, are not a merit function), with ``‖·‖`` the RMS
+    norm of the unknowns scaled component by component (by the largest value of the
+    component in ``z_0`` or in its first correction, at least ``1e-3`` of the largest
+    component's). The correction at the accepted
+    iterate is the next step's, so that a chord step costs one evaluation of ``E`` and one
+    solve, as without the test.
+
+    * A chord step (``F`` factored at an earlier iterate or an earlier solve) that fails the
+      test is discarded, and ``F`` is refactored at ``z_k``: the next step is Newton's.
+    * A Newton step (``F`` factored at ``z_k``) that fails it is cut back, ``α = 1/2, 1/4,
+      ...``; the iteration stops (the rows not converged reported as failed) when ``α``
+      would fall below ``min_step``.
+    * An accepted step whose contraction ``‖F^{-1} E(z_t)‖/‖Δ_k‖`` exceeds ``refresh``
+      refactors ``F`` at ``z_t``.
+
+    Every trial point is tested (the row test of :func:`chord_banded`) and the iteration stops
+    at the first that passes. ``iterations`` counts the evaluations of ``E``."""
+    delta0 = cyclic_reduction.solve(factors0, e0)
+    scale = jnp.maximum(jnp.max(jnp.abs(z0), axis=0), jnp.max(jnp.abs(delta0), axis=0))
+    scale = jnp.where(jnp.isfinite(scale), scale, 0.0)
+    # a component that vanishes to first order (the axial velocity of a beam bending from
+    # rest) is measured against 1e-3 of the largest, not against its own rounding
+    scale = jnp.maximum(scale, 1e-3 * jnp.max(scale))
+    scale = jnp.where(scale > 0, scale, 1.0)
+
+    def size(v):
+        return jnp.sqrt(jnp.mean(jnp.square(v / scale)))
+
+    def going(state):
+        it, stuck, passed = state[-3:]
+        return ~passed & (it < max_iter) & ~stuck
+
+    def body(state):
+        z, e, x, delta, factors, sums, fresh, alpha, done, rel, it, _, _ = state
+        trial = z - alpha * delta
+        e_t, s_t, x_t = evaluate(trial)
+        done_t, rel_t, passed_t, _ = test(e_t, s_t, sums, trial)
+        delta_t = cyclic_reduction.solve(factors, e_t)
+        theta = size(delta_t) / size(delta)
+        finite = jnp.all(jnp.isfinite(delta_t)) & jnp.isfinite(theta)
+        accept = passed_t | (finite & (theta <= 1.0 - 0.25 * alpha))
+        pick = functools.partial(jnp.where, accept)
+        z, e = pick(trial, z), pick(e_t, e)
+        x = jax.tree_util.tree_map(pick, x_t, x)
+        done, rel = pick(done_t, done), pick(rel_t, rel)
+        # refactor at the new iterate after a slow contraction, or at the old one after a
+        # chord step that failed the test; cut a Newton step that failed it
+        renew = ~passed_t & ((accept & (theta > refresh)) | (~accept & ~fresh))
+        cut = ~accept & fresh
+        stuck = cut & (0.5 * alpha < min_step)
+
+        def refactored():
+            factors, sums = prepare(z)
+            return factors, sums, cyclic_reduction.solve(factors, e)
+
+        factors, sums, delta = jax.lax.cond(
+            renew, refactored, lambda: (factors, sums, pick(delta_t, delta)))
+        alpha = jnp.where(cut, 0.5 * alpha, 1.0)
+        fresh = renew | (fresh & ~accept)
+        return (z, e, x, delta, factors, sums, fresh, alpha, done, rel, it + 1, stuck,
+                passed_t)
+
+    state = (z0, e0, x0, delta0, factors0, sums0, jnp.asarray(fresh), jnp.asarray(1.0), done0,
+             rel0, jnp.asarray(1), jnp.asarray(False), passed0)
+    z, _, x, _, factors, sums, _, _, done, rel, it, _, _ = jax.lax.while_loop(going, body,
+                                                                               state)
     return result(z, done, rel, it, factors, sums, x)
 
 
