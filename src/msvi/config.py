@@ -259,8 +259,8 @@ class OutputTable(_Table):
 
 class BeamConfig(_Table):
     """A geometrically exact beam in SE(3) (Sec. 5). ``quadrature``: the cells of the
-    discrete density, the paper's triangles or rectangles with the trapezoidal or the
-    midpoint rule (:mod:`msvi.lie.rectangle`)."""
+    discrete density, the paper's triangles or rectangles with the trapezoidal, the
+    midpoint or the time-midpoint rule (:mod:`msvi.lie.rectangle`)."""
 
     model: Literal["beam"]
     name: Annotated[str, AfterValidator(_check_name)] = "beam"
@@ -269,7 +269,7 @@ class BeamConfig(_Table):
     section: Section
     gravity: Vector3 = [0.0, 0.0, 0.0]
     retraction: Literal["cayley", "exponential"] = "cayley"
-    quadrature: Literal["triangle", "trapezoidal", "midpoint"] = "triangle"
+    quadrature: Literal["triangle", "trapezoidal", "midpoint", "time-midpoint"] = "triangle"
     grid: GridTable
     march: BeamMarchTable = BeamMarchTable()
     initial: BeamInitial
@@ -347,7 +347,7 @@ class ScalarConfig(_Table):
     model: Literal["sine-gordon", "wave"]
     name: Annotated[str, AfterValidator(_check_name)] = "scalar"
     description: str = ""
-    quadrature: Literal["triangle", "trapezoidal", "midpoint"] = "triangle"
+    quadrature: Literal["triangle", "trapezoidal", "midpoint", "time-midpoint"] = "triangle"
     field: FieldTable = FieldTable()
     grid: GridTable
     march: MarchTable = MarchTable()

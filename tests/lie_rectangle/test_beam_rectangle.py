@@ -32,13 +32,13 @@ def rel(x, scale):
 def test_scenario_quadrature_key():
     spec = copy.deepcopy(SPECS["free-beam"])
     assert build(spec).beam.quadrature == "triangle"
-    for q in QUADRATURES:
+    for q in (*QUADRATURES, "time-midpoint"):
         spec["quadrature"] = q
         lag = build(spec).beam.lagrangian
         assert isinstance(lag, LieRectangleLagrangian) and lag.quadrature == q
     spec["quadrature"] = "simpson"
     with pytest.raises(ValueError, match="quadrature must be one of triangle, trapezoidal, "
-                                         "midpoint, got 'simpson'"):
+                                         "midpoint, time-midpoint, got 'simpson'"):
         build(spec)
     with pytest.raises(ValueError, match="quadrature must be one of"):
         Beam(STEEL, CrossSection.square(0.01, STEEL), quadrature="box")

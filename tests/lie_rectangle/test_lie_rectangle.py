@@ -69,7 +69,8 @@ def test_generic_dcel_is_4_6_on_triangles(retraction):
 
 
 @pytest.mark.parametrize("quadrature, retraction", [("trapezoidal", Cayley), ("midpoint", Cayley),
-                                                    ("midpoint", Exponential)])
+                                                    ("midpoint", Exponential),
+                                                    ("time-midpoint", Cayley)])
 def test_rectangle_trivialized_partials_are_the_generic_dcel(quadrature, retraction):
     """The closed forms T^{pq} (μ_q, λ_p, d_pq) assembled over the four cells of each node
     equal the autodiff coefficient of ζ_a^j, on a random field and a non-invariant density."""
@@ -83,8 +84,9 @@ def test_rectangle_trivialized_partials_are_the_generic_dcel(quadrature, retract
 
 
 def test_rectangle_quadratures_on_an_invariant_density():
-    """Midpoint: l at the averaged rates; trapezoidal: the corner average; both of the
-    same field are within O(Δ²) of each other, and equal for rates constant on the cell."""
+    """Midpoint: l at the averaged rates; trapezoidal: the corner average; time-midpoint:
+    the average over the two time edges at the averaged strain; all of the same field are
+    within O(Δ²) of each other, and equal for rates constant on the cell."""
     tau = Cayley(so3)
     trap = LieRectangleLagrangian(rotor, tau, "trapezoidal", invariant=True)
     mid = LieRectangleLagrangian(rotor, tau, "midpoint", invariant=True)
@@ -99,6 +101,17 @@ def test_rectangle_quadratures_on_an_invariant_density():
     # the difference is the variance term ½<I dx, dx> - ½<K de, de>, times Δt Δs
     expected = 0.02 * (0.5 * jnp.sum(I3 * dx**2) - 0.5 * jnp.sum(K3 * de**2))
     assert abs(float(a - b - expected)) <= 1e-16
+    # time-midpoint: the kinetic variance only (the strain averaged over the two levels)
+    tm = LieRectangleLagrangian(rotor, tau, "time-midpoint", invariant=True)
+    c = tm.density(gs, (x - dx, x + dx), (e - de, e + de), 0.1, 0.2)
+    assert abs(float(c - b - 0.02 * 0.5 * jnp.sum(I3 * dx**2))) <= 1e-16
+    assert abs(float(tm.density(gs, (x, x), (e, e), 0.1, 0.2) - 0.02 * rotor(None, x, e))) <= 1e-16
+    # its transpose, the density of the space evolution, is the space-midpoint rule of the
+    # swapped Lagrangian: the same value on the transposed cell
+    tr = tm.transposed()
+    assert tr.quadrature == "space-midpoint" and tr.transposed().quadrature == "time-midpoint"
+    swapped = tr.density(gs, (e - de, e + de), (x - dx, x + dx), 0.2, 0.1)
+    assert abs(float(swapped - c)) <= 1e-16
 
 
 def chain_start(grid):
@@ -139,7 +152,12 @@ def variations(lag, grid, g0, g1, seed, n=2):
     return g, xi, out
 
 
-@pytest.fixture(scope="module", params=QUADRATURES)
+#: the cells marched by the tests (space-midpoint is time-midpoint's transpose, the density of
+#: its space evolution: tested by the transposition identity below)
+CELLS = tuple(q for q in QUADRATURES if q != "space-midpoint")
+
+
+@pytest.fixture(scope="module", params=CELLS)
 def chain(request):
     lag = LieRectangleLagrangian(rotor, Cayley(so3), request.param, invariant=True,
                                  name="rotor chain")
@@ -241,7 +259,7 @@ def test_bad_input_and_failure():
     assert f"(j, a) = ({j}, {a})" in str(info.value)
 
 
-@pytest.mark.parametrize("quadrature", QUADRATURES)
+@pytest.mark.parametrize("quadrature", CELLS)
 def test_heavy_rod_with_a_moving_clamp_solves_the_dcel(quadrature):
     """A g-dependent potential and a prescribed, moving end a = 0: the clamp is exact, the
     interior rows and the zero-traction row a = A hold at round-off, and the momentum map of

@@ -220,19 +220,20 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
       their round-off);
     * ``newton_residual``, ``newton_iterations`` per march step.
 
-    A beam on rectangle cells (``beam.quadrature`` ``"trapezoidal"`` or ``"midpoint"``,
-    :mod:`msvi.lie.rectangle`) has the same variables on the same dimensions, except: ``xi``
-    is taken from ``info["xi"]`` ``(N, A+1, 6)`` on every time edge (the last node included),
-    ``eta`` from ``info["eta"]`` ``(N+1, A, 6)`` on every space edge (the last level
-    included); ``mu`` and ``lam`` are (cell_time, segment, edge, twist), the momenta of the two
-    time edges ``μ_0, μ_1`` and of the two space edges ``λ_0, λ_1`` of each rectangle
-    (:func:`msvi.lie.rectangle.rectangle_cell_terms`); ``E_L``, ``E_N``, ``J_L``, ``J_N``
-    are those of the strips of cells (:mod:`msvi.models.beam.diagnostics`).
+    A beam on rectangle cells (``beam.quadrature`` ``"trapezoidal"``, ``"midpoint"`` or
+    ``"time-midpoint"``, :mod:`msvi.lie.rectangle`) has the same variables on the same
+    dimensions, except: ``xi`` is taken from ``info["xi"]`` ``(N, A+1, 6)`` on every time
+    edge (the last node included), ``eta`` from ``info["eta"]`` ``(N+1, A, 6)`` on every
+    space edge (the last level included); ``mu`` and ``lam`` are (cell_time, segment, edge,
+    twist), the momenta of the two time edges ``μ_0, μ_1`` and of the two space edges
+    ``λ_0, λ_1`` of each rectangle (:func:`msvi.lie.rectangle.rectangle_cell_terms`);
+    ``E_L``, ``E_N``, ``J_L``, ``J_N`` are those of the strips of cells
+    (:mod:`msvi.models.beam.diagnostics`).
 
     Attributes: ``msvi_kind = "beam"``, ``msvi_version``, ``method``, ``direction``,
-    ``quadrature`` (``"triangle"``, ``"trapezoidal"`` or ``"midpoint"``), ``cell``
-    (``"triangle"`` or ``"rectangle"``), the grid (``grid_N`` ...), ``beam`` (JSON: material,
-    section, gravity) and ``config`` (JSON).
+    ``quadrature`` (``"triangle"``, ``"trapezoidal"``, ``"midpoint"`` or
+    ``"time-midpoint"``), ``cell`` (``"triangle"`` or ``"rectangle"``), the grid (``grid_N``
+    ...), ``beam`` (JSON: material, section, gravity) and ``config`` (JSON).
     """
     from ..lie.equations import cell_terms, strains, velocities
     from ..models.beam.diagnostics import momentum_maps, space_energy, time_energy

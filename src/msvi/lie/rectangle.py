@@ -26,10 +26,24 @@ Two quadratures give the trivialized discrete density ``l̄_d(g_00, g_10, g_01, 
       l̄_d = Δt Δs/4 Σ_{p,q} l(g_pq, ξ̄, η̄).
 
   For ``l = K(ξ) - Φ(η) - Π(g)`` (the beam) this is ``Δt Δs [K(ξ̄) - Φ(η̄) - ¼ Σ Π(g_pq)]``;
-  for a ``G``-invariant ``l`` it is exactly ``Δt Δs l(ξ̄, η̄)``.
+  for a ``G``-invariant ``l`` it is exactly ``Δt Δs l(ξ̄, η̄)``;
 
-Both reduce to the vector-space rules of :mod:`msvi.quadrature` for ``G = R^n`` (``τ = id``)
-and are second-order quadratures of ``∫ l dt ds``, symmetric under ``t -> -t``, ``s -> -s``.
+* ``"time-midpoint"``: the trapezoidal rule in space and the midpoint rule in time, each time
+  edge with its own velocity and the strain averaged over the two levels::
+
+      l̄_d = Δt Δs/4 Σ_{p,q} l(g_pq, ξ_q, η̄).
+
+  For the beam, ``Δt Δs [½(K(ξ_0) + K(ξ_1)) - Φ(η̄) - ¼ Σ Π(g_pq)]``: lumped masses and the
+  implicit midpoint rule in the stiffness, on every linear mode Newmark's average
+  acceleration (unconditionally stable), without the box scheme's checkerboard mode, which
+  ``ξ̄`` and ``η̄`` together do not see (docs/rectangle_lie.md, "Stiff beams");
+
+* ``"space-midpoint"``: its transpose, ``Δt Δs/4 Σ_{p,q} l(g_pq, ξ̄, η_p)``, the density of
+  the space evolution of a time-midpoint field (:meth:`LieRectangleLagrangian.transposed`).
+
+The first two reduce to the vector-space rules of :mod:`msvi.quadrature` for ``G = R^n``
+(``τ = id``); all four are second-order quadratures of ``∫ l dt ds``, symmetric under
+``t -> -t``, ``s -> -s``.
 
 **Trivialized partials** (the analogue of (4.3)). With the momenta of each edge
 
@@ -85,7 +99,9 @@ __all__ = ["QUADRATURES", "LieRectangleLagrangian", "rectangle_cell_terms",
            "rectangle_stationarity", "rectangle_stationarity_scale", "rectangle_momentum_maps",
            "rectangle_velocities", "generic_stationarity", "untrivialized_triangle"]
 
-QUADRATURES = ("trapezoidal", "midpoint")
+QUADRATURES = ("trapezoidal", "midpoint", "time-midpoint", "space-midpoint")
+_TRANSPOSED = {"trapezoidal": "trapezoidal", "midpoint": "midpoint",
+               "time-midpoint": "space-midpoint", "space-midpoint": "time-midpoint"}
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -96,7 +112,8 @@ class LieRectangleLagrangian(OnGroup):
         lagrangian: ``l(g, ξ, η)``, a scalar per unit time and length (no cell measure; the
             quadrature multiplies by ``Δt Δs``).
         retraction: ``τ`` of (4.2), e.g. ``Cayley(se3)``.
-        quadrature: ``"trapezoidal"`` or ``"midpoint"``.
+        quadrature: ``"trapezoidal"``, ``"midpoint"``, ``"time-midpoint"`` or
+            ``"space-midpoint"`` (module docstring).
         invariant: whether ``l`` does not depend on ``g`` (then ``d_pq = 0``).
         name: a label.
         params: the model's parameters (any pytree of arrays) or ``None``; with parameters
@@ -187,6 +204,14 @@ class LieRectangleLagrangian(OnGroup):
         if self.quadrature == "trapezoidal":
             total = (l(g00, xis[0], etas[0]) + l(g10, xis[0], etas[1])
                      + l(g01, xis[1], etas[0]) + l(g11, xis[1], etas[1]))
+        elif self.quadrature == "time-midpoint":
+            em = 0.5 * (etas[0] + etas[1])
+            total = (l(g00, xis[0], em) + l(g10, xis[0], em)
+                     + l(g01, xis[1], em) + l(g11, xis[1], em))
+        elif self.quadrature == "space-midpoint":
+            xm = 0.5 * (xis[0] + xis[1])
+            total = (l(g00, xm, etas[0]) + l(g10, xm, etas[1])
+                     + l(g01, xm, etas[0]) + l(g11, xm, etas[1]))
         else:
             xm, em = 0.5 * (xis[0] + xis[1]), 0.5 * (etas[0] + etas[1])
             total = l(g00, xm, em) + l(g10, xm, em) + l(g01, xm, em) + l(g11, xm, em)
@@ -260,12 +285,14 @@ class LieRectangleLagrangian(OnGroup):
     def transposed(self) -> LieRectangleLagrangian:
         """(Cached.) The density of the space evolution: ``l'(g, ξ', η') = l(g, η', ξ')``.
         With ``(j', a') = (a, j)`` the corner ``(p, q)`` becomes ``(q, p)``, the time edges
-        the space edges, and both quadratures are symmetric under this exchange, so
+        the space edges; the trapezoidal and midpoint rules are symmetric under this
+        exchange, time-midpoint and space-midpoint are each other's transpose, so that
         ``L'_d(g'; Δt', Δs') = L_d(g; Δs', Δt')``."""
         return cached_transpose(self)
 
     def _make_transposed(self) -> LieRectangleLagrangian:
         return replaced(self, lagrangian=SwappedArguments(self.lagrangian),
+                        quadrature=_TRANSPOSED[self.quadrature],
                         name=f"{self.name} (transposed)", closed_form_step=None)
 
 

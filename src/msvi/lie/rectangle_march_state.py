@@ -27,10 +27,11 @@ class RectangleMarchState(MarchState):
     T^{11}(□_{a-1}^{level-1})`` the partials of the last strip that enter the rows of level
     ``level`` (computed once, at the velocities solved for: that is what makes the momentum
     balance telescope) and ``|K|`` the magnitudes of their terms; ``quadrature``:
-    ``"trapezoidal"`` or ``"midpoint"``; ``direction``: ``"time"`` or ``"space"`` (a space
-    march's state is that of the transposed march: ``level`` is the slice ``a`` reached, ``g``
-    is indexed ``[a, j]``). ``resume=state`` continues the march with the very operations an
-    uninterrupted run performs, so it ends bit for bit where that run ends.
+    ``"trapezoidal"``, ``"midpoint"``, ``"time-midpoint"`` or ``"space-midpoint"``;
+    ``direction``: ``"time"`` or ``"space"`` (a space march's state is that of the
+    transposed march: ``level`` is the slice ``a`` reached, ``g`` is indexed ``[a, j]``).
+    ``resume=state`` continues the march with the very operations an uninterrupted run
+    performs, so it ends bit for bit where that run ends.
     """
 
     quadrature: str = "trapezoidal"

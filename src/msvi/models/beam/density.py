@@ -13,9 +13,11 @@ momentum maps and energies below come out in SI units.
 
 ``quadrature`` selects the cell: ``"triangle"`` (the paper's, above), or the rectangle
 quadratures of :mod:`msvi.lie.rectangle` applied to the same ``l``: ``"trapezoidal"``
-(``Δt Δs/4 Σ_{p,q} l(g_pq, ξ_q, η_p)`` over the four corners) and ``"midpoint"`` (the box
+(``Δt Δs/4 Σ_{p,q} l(g_pq, ξ_q, η_p)`` over the four corners), ``"midpoint"`` (the box
 scheme, ``Δt Δs [K(ξ̄) - Φ(η̄) - ¼ Σ_{p,q} Π(g_pq)]`` with the edge averages
-``ξ̄ = (ξ_0 + ξ_1)/2``, ``η̄ = (η_0 + η_1)/2``).
+``ξ̄ = (ξ_0 + ξ_1)/2``, ``η̄ = (η_0 + η_1)/2``) and ``"time-midpoint"``
+(``Δt Δs [½(K(ξ_0) + K(ξ_1)) - Φ(η̄) - ¼ Σ_{p,q} Π(g_pq)]``: implicit in the stiffness, for
+stiff beams at time steps far above the explicit cells' bound; docs/rectangle_lie.md).
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from .trapezoidal_step import CayleyTrapezoidalBeamStep
 
 __all__ = ["Beam", "E6", "QUADRATURES", "beam_density", "beam_lagrangian"]
 
-QUADRATURES = ("triangle", "trapezoidal", "midpoint")
+QUADRATURES = ("triangle", "trapezoidal", "midpoint", "time-midpoint")
 
 E6 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 

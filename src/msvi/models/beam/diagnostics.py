@@ -59,6 +59,9 @@ def _rectangle_quadrature(beam, density, g, xi, eta):
     x0, x1, e0, e1 = xi[:, :-1], xi[:, 1:], eta[:-1], eta[1:]
     if beam.quadrature == "trapezoidal":
         pairs = ((x0, e0), (x0, e1), (x1, e0), (x1, e1))
+    elif beam.quadrature == "time-midpoint":
+        em = 0.5 * (e0 + e1)
+        pairs = ((x0, em), (x0, em), (x1, em), (x1, em))
     else:
         pairs = ((0.5 * (x0 + x1), 0.5 * (e0 + e1)),) * 4
     return 0.25 * sum(density(gk, x, e) for gk, (x, e) in zip(gs, pairs, strict=True))

@@ -246,8 +246,9 @@ def build(spec: dict) -> BeamScenario:
     """The scenario of a specification (see ``docs/config.md`` for every key and unit).
 
     The optional top-level key ``"quadrature"`` selects the cells of the beam's density:
-    ``"triangle"`` (default, the paper's), ``"trapezoidal"`` or ``"midpoint"`` (rectangle
-    cells, :mod:`msvi.lie.rectangle`); both marches accept every choice."""
+    ``"triangle"`` (default, the paper's), ``"trapezoidal"``, ``"midpoint"`` or
+    ``"time-midpoint"`` (rectangle cells, :mod:`msvi.lie.rectangle`); both marches accept
+    every choice."""
     spec = copy.deepcopy(spec)
     material = _material(spec["material"])
     section = _section(spec["section"], material.nu)

@@ -1,0 +1,89 @@
+"""The implicit rectangle marches of a stiff beam at a time step far above the explicit
+bound: steel, 1 cm square, L = 0.8 m, Δs = 0.02, Δt = 1e-3 s, about 500 times the bound
+2/sqrt(kGA/(ρI)) of the explicit cells (docs/rectangle_lie.md, "Stiff beams")."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from msvi.grid import RECTANGLE
+from msvi.lie.rectangle import rectangle_momentum_maps
+from msvi.models.beam.diagnostics import time_energy
+from msvi.models.beam.scenarios import SPECS, build
+from msvi.structure.evolution import time_momenta
+
+DT, STEPS = 1e-3, 200
+
+
+def steel(name, quadrature):
+    spec = copy.deepcopy(SPECS[name])
+    if name == "free-beam":           # released at rest from a uniform curvature of 0.3/m
+        spec["initial"]["strain"] = [0.3, 0.0, 0.0, 0.0, 0.0, 1.0]
+        spec["initial"]["velocity"] = [0.0] * 6
+    spec["material"] = {"preset": "steel"}
+    spec["quadrature"] = quadrature
+    spec["grid"] = {"N": STEPS + 1, "A": 40, "dt": DT, "ds": 0.02}
+    scenario = build(spec)
+    return scenario, scenario.run()
+
+
+@pytest.fixture(scope="module", params=["time-midpoint", "midpoint"])
+def free(request):
+    return steel("free-beam", request.param)
+
+
+def energy_errors(scenario, sol):
+    """The largest energy error in the first and in the last tenth of the run, and the
+    energy's scale (the magnitudes of its terms)."""
+    E = time_energy(scenario.beam, scenario.grid, sol.phi)
+    scale = time_energy(scenario.beam, scenario.grid, sol.phi, magnitudes=True)
+    err = np.abs(E - E[0])
+    n = len(E) // 10
+    return err[:n].max(), err[-n:].max(), scale.max()
+
+
+def test_the_step_is_hundreds_of_times_the_explicit_bound(free):
+    scenario, _ = free
+    m, s = scenario.beam.material, scenario.beam.section
+    bound = 2 / np.sqrt(min(s.k1, s.k2) * m.G * s.A / (m.rho * max(s.I1, s.I2)))
+    assert DT >= 400 * bound, bound
+
+
+def test_free_beam_converges_at_every_step_and_keeps_its_momentum_map(free):
+    """Every level solve converged to rtol 1e-12 (the march raises otherwise, the residuals
+    reported are below it) and J_L^+ of the strips is constant to 1e-12 of its terms."""
+    scenario, sol = free
+    assert sol.phi.shape[0] == STEPS + 2 and float(sol.residual.max()) <= 1.0
+    lag, grid, g, xi = scenario.beam.lagrangian, scenario.grid, sol.phi, sol.info["xi"]
+    Jm, Jp, scale = (np.asarray(x) for x in time_momenta(
+        rectangle_momentum_maps(lag, grid, g, xi=xi), RECTANGLE))
+    assert np.abs(Jp - Jp[0]).max() <= 1e-12 * scale.max()
+    assert np.abs(Jp - Jm).max() <= 1e-12 * scale.max()
+    tip = g[:, -1, :3, 3]
+    assert np.abs(tip - tip[0]).max() >= 0.01          # a genuine motion (cm)
+
+
+def test_time_midpoint_energy_is_bounded(free):
+    """The time-midpoint cell: the energy error in the last tenth at most twice that of the
+    first tenth. (The box scheme's energy ignores its checkerboard mode: measured 2.04 times
+    here, documented, not asserted.)"""
+    scenario, sol = free
+    if scenario.beam.quadrature != "time-midpoint":
+        pytest.skip("asserted for the time-midpoint cell")
+    first, last, scale = energy_errors(scenario, sol)
+    assert last <= 2 * first and first <= 2e-2 * scale, (first, last, scale)
+
+
+def test_steel_cantilever_under_gravity():
+    """The clamped steel beam falling under gravity from rest: 200 steps converged, the
+    energy (kinetic + strain + gravity) error bounded, the tip near twice its static
+    deflection qL^4/(8EI) at its lowest."""
+    scenario, sol = steel("cantilever", "time-midpoint")
+    assert float(sol.residual.max()) <= 1.0
+    first, last, scale = energy_errors(scenario, sol)
+    assert last <= 2 * first and first <= 1e-6 * scale, (first, last, scale)
+    m, s = scenario.beam.material, scenario.beam.section
+    static = m.rho * s.A * 9.81 * 0.8 ** 4 / (8 * m.E * s.I1)
+    drop = -(sol.phi[:, -1, 2, 3] - sol.phi[0, -1, 2, 3]).min()
+    assert 1.5 * static <= drop <= 2.2 * static, (drop, static)
