@@ -1,0 +1,204 @@
+r"""Static equilibrium of a cantilever: the discrete beam (5.1) at rest under end loads and
+gravity, by Newton's method in the strains with load continuation.
+
+At rest the kinetic energy vanishes and every cell of a level sees the same strains, so the
+static problem of the discrete beam is the same for the triangle and the rectangle cells:
+the configuration ``g_0, ..., g_A`` of one level is a stationary point of the discrete
+potential energy (the negative of the density (5.1) at ``ξ = 0``, summed over the level)
+
+    V = Σ_{a<A} Δs Φ(η_a) + Σ_a w_a Δs Π(g_a) - <F, r_A>,
+    η_a = τ^{-1}(g_a^{-1} g_{a+1})/Δs,   Φ(η) = ½ <C(η - E6), η - E6>,
+
+with the trapezoidal weights ``w_0 = w_A = ½`` (else ``1``) for the gravity potential and
+``F`` a dead force at the free end (spatial frame), and of the virtual work of the follower
+loads at the free end (a force ``f`` and a moment ``m`` in its body frame): the discrete
+Lagrange-d'Alembert principle of the loads,
+
+    δV = <(m, f), ζ_A>   for every variation with  δg_A = g_A ζ̂_A.
+
+**Unknowns: the strains.** With the clamped end ``g_0`` given, the configuration is
+``g_{a+1} = g_a τ(Δs (E6 + e_a))`` for the deviations ``e_a = η_a - E6`` (``a = 0..A-1``),
+a diffeomorphism near the straight beam, so that ``V`` is stationary in ``g`` exactly when it
+is in ``e``. Working in ``e`` keeps every digit of the axial and shear strains (the
+``g``-coordinates would round them to ``ε |r|/Δs``, for a steel beam a force of ``EA ε |r|/Δs``
+against loads of newtons: the rate origin of ``msvi.lie.LieLagrangian``, in statics). The
+rows ``R(e) = ∂V/∂e - Q(e)`` (``Q`` the generalized follower loads, ``(∂ζ_A/∂e)^T (m, f)``)
+and their Jacobian (dense, ``6A x 6A``, forward mode) are compiled once per ``A``; the
+material, the grid step and the loads are data.
+
+**Load continuation.** The loads are applied as ``λ (F, f, m)`` for ``λ = 1/K, 2/K, ..., 1``,
+each load step solved by Newton's method from the equilibrium of the last. A step that does
+not converge in ``max_iter`` iterations is bisected (up to ``max_bisections`` times, each
+reported in :attr:`StaticSolution.load_factors`); one that still fails raises
+:class:`~msvi.errors.NewtonError` naming the node of the worst row and its residual, with the
+equilibria reached so far kept in ``.phi``. Convergence: ``max |R| <= rtol S`` with ``S``
+the largest magnitude of the internal and the external terms of the rows.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ...errors import NewtonError
+from ...lie import se3
+from .density import E6, Beam
+from .params import BeamParams
+
+__all__ = ["StaticSolution", "cantilever_equilibrium", "straight_clamp"]
+
+
+@dataclasses.dataclass(frozen=True)
+class StaticSolution:
+    """A static equilibrium: ``g`` ``(A+1, 4, 4)`` the configuration, ``strain`` ``(A, 6)``
+    the deviations ``e_a = η_a - E6``; ``load_factors`` the load steps ``λ`` solved (the
+    last is 1), with their Newton ``iterations``, final relative ``residual`` and
+    equilibrium configurations ``path`` ``(K, A+1, 4, 4)``."""
+
+    g: np.ndarray
+    strain: np.ndarray
+    load_factors: np.ndarray
+    iterations: np.ndarray
+    residual: np.ndarray
+    path: np.ndarray
+
+    @property
+    def tip(self) -> np.ndarray:
+        """The position of the free end ``r_A`` [m]."""
+        return self.g[-1, :3, 3]
+
+
+def straight_clamp(axis=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """The clamped element ``g_0``: the origin, with the beam's axis ``d_3`` along ``axis``
+    (the identity for the default ``z``)."""
+    d3 = np.asarray(axis, float)
+    d3 = d3 / np.linalg.norm(d3)
+    if np.allclose(d3, (0.0, 0.0, 1.0)):
+        return np.eye(4)
+    d1 = np.cross((0.0, 0.0, 1.0), d3)
+    d1 /= np.linalg.norm(d1)
+    g = np.eye(4)
+    g[:3, :3] = np.stack([d1, np.cross(d3, d1), d3], axis=1)
+    return g
+
+
+def _configuration(tau, g0, e, ds):
+    """``g_{a+1} = g_a τ(Δs (E6 + e_a))``: ``(A+1, 4, 4)``."""
+    def link(g, ea):
+        nxt = se3.compose(g, tau(ds * (jnp.asarray(E6) + ea)))
+        return nxt, nxt
+
+    _, rest = jax.lax.scan(link, g0, e)
+    return jnp.concatenate([g0[None], rest])
+
+
+def _rows(tau, params: BeamParams, g0, e, ds, loads):
+    """``(R, S)``: the rows ``∂V/∂e - Q`` ``(A, 6)`` and the scale of their terms."""
+    dead, follower = loads[:3], loads[3:]          # F (spatial); (m, f) (body frame)
+    weights = jnp.ones(e.shape[0] + 1).at[0].set(0.5).at[-1].set(0.5)
+
+    def internal(e):
+        return ds * jnp.sum(0.5 * params.stiffness * e ** 2)
+
+    def external(e):
+        g = _configuration(tau, g0, e, ds)
+        gravity = -params.line_density * g[:, :3, 3] @ params.gravity
+        return ds * jnp.sum(weights * gravity) - dead @ g[-1, :3, 3]
+
+    def tip_twist(e, d):
+        """``ζ_A = (g_A^{-1} δg_A)^∨`` for the variation ``d`` of the strains."""
+        g, dg = jax.jvp(lambda x: _configuration(tau, g0, x, ds)[-1], (e,), (d,))
+        return se3.vee(se3.compose(se3.inverse(g), dg))
+
+    inner = jax.grad(internal)(e)
+    outer = jax.grad(external)(e)
+    # Q = (∂ζ_A/∂e)^T (m, f): the transpose of the tip's tangent map, by reverse mode
+    _, pullback = jax.vjp(lambda d: tip_twist(e, d), jnp.zeros_like(e))
+    (q,) = pullback(follower)
+    rows = inner + outer - q
+    scale = jnp.max(jnp.abs(inner)) + jnp.max(jnp.abs(outer)) + jnp.max(jnp.abs(q))
+    return rows, scale
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _newton_step(retraction, params, g0, e, ds, loads):
+    """One Newton correction: ``(e - J^{-1} R, max|R|/S at e, row of the worst node)``."""
+    tau = retraction.tau
+    (rows, scale), jac = jax.linearize(lambda x: _rows(tau, params, g0, x, ds, loads), e)
+    n = e.size
+    dense = jax.vmap(lambda v: jac(v.reshape(e.shape))[0].ravel())(jnp.eye(n)).T
+    step = jnp.linalg.solve(dense, rows.ravel()).reshape(e.shape)
+    worst = jnp.max(jnp.abs(rows), axis=1)
+    rel = jnp.max(worst) / jnp.where(scale > 0, scale, 1.0)
+    ok = jnp.all(jnp.isfinite(step))
+    return jnp.where(ok, e - step, e), rel, jnp.argmax(worst)
+
+
+def cantilever_equilibrium(beam: Beam, A: int, ds: float, *, tip_force=(0.0, 0.0, 0.0),
+                           tip_follower_force=(0.0, 0.0, 0.0),
+                           tip_follower_moment=(0.0, 0.0, 0.0), clamp=None,
+                           load_steps: int = 1, rtol: float = 1e-12, max_iter: int = 25,
+                           max_bisections: int = 6) -> StaticSolution:
+    """The equilibrium of a beam of ``A`` elements of length ``ds`` clamped at ``a = 0``
+    (``clamp``: its element ``g_0``, default :func:`straight_clamp`) and free at ``a = A``,
+    under its gravity and the loads at the free end (module docstring):
+
+    * ``tip_force`` ``F`` [N], a dead force in the spatial frame;
+    * ``tip_follower_force`` ``f`` [N] and ``tip_follower_moment`` ``m`` [N m], in the body
+      frame ``(d_1, d_2, d_3)`` of the free end (turning with it).
+
+    ``load_steps``: the number ``K`` of equal load steps. The retraction is the beam's.
+    Returns a :class:`StaticSolution`; a load step that fails after ``max_bisections``
+    bisections raises :class:`~msvi.errors.NewtonError` (node ``(0, a)``, its residual, the
+    configurations of the load steps reached in ``.phi``)."""
+    if int(A) != A or A < 1:
+        raise ValueError(f"A must be a positive integer, got {A!r}")
+    if not (np.isfinite(ds) and ds > 0):
+        raise ValueError(f"ds must be a positive finite number, got {ds!r}")
+    if int(load_steps) != load_steps or load_steps < 1:
+        raise ValueError(f"load_steps must be a positive integer, got {load_steps!r}")
+    loads = np.concatenate([np.asarray(x, float).reshape(3) for x in
+                            (tip_force, tip_follower_moment, tip_follower_force)])
+    if not np.all(np.isfinite(loads)):
+        raise ValueError(f"the loads must be finite, got tip_force={tip_force!r}, "
+                         f"tip_follower_force={tip_follower_force!r}, "
+                         f"tip_follower_moment={tip_follower_moment!r}")
+    g0 = jnp.asarray(straight_clamp() if clamp is None else clamp, dtype=jnp.float64)
+    tau = beam.retraction.tau
+    e = jnp.zeros((int(A), 6))
+    ds_ = jnp.asarray(float(ds))
+    done, factors, iters, residuals, kept = 0.0, [], [], [], []
+    increment = 1.0 / load_steps
+    bisections = 0
+    while done < 1.0 - 1e-15:
+        target = min(1.0, done + increment)
+        step_loads = jnp.asarray(target * loads)
+        trial, rel, node = e, np.inf, 0
+        for it in range(1, max_iter + 1):
+            nxt, rel, node = _newton_step(beam.retraction, beam.params, g0, trial, ds_,
+                                          step_loads)
+            rel = float(rel)
+            if rel <= rtol:
+                break
+            trial = nxt
+        if rel <= rtol:
+            e, done = trial, target
+            factors.append(target), iters.append(it), residuals.append(rel)
+            kept.append(np.asarray(_configuration(tau, g0, e, ds_)))
+            continue
+        bisections += 1
+        if bisections > max_bisections:
+            phi = np.stack(kept) if kept else np.asarray(_configuration(tau, g0, e, ds_))[None]
+            raise NewtonError(
+                f"static solve failed at node (j, a) = (0, {int(node) + 1}) at load factor "
+                f"{target:.6g} after {max_iter} iterations and {max_bisections} bisections: "
+                f"relative residual {rel:.3e} > rtol = {rtol:g}; the equilibria of the load "
+                f"factors {[round(f, 6) for f in factors]} are kept in .phi",
+                node=(0, int(node) + 1), residual=rel, iterations=max_iter, phi=phi)
+        increment /= 2.0
+    return StaticSolution(kept[-1], np.asarray(e), np.asarray(factors), np.asarray(iters),
+                          np.asarray(residuals), np.stack(kept))
