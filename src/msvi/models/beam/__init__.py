@@ -5,7 +5,9 @@ from .diagnostics import energy_and_scale, momentum_maps, space_energy, strain_r
 from .section import CrossSection, Material
 from .seed import XI_0, XI_1, seed_end_motion
 from .shapes import advance, from_strain, straight
+from .statics import StaticSolution, cantilever_equilibrium
 
-__all__ = ["E6", "Beam", "CrossSection", "Material", "advance", "energy_and_scale", "from_strain",
-           "momentum_maps", "seed_end_motion", "space_energy", "straight", "strain_range",
-           "time_energy", "XI_0", "XI_1"]
+__all__ = ["E6", "Beam", "CrossSection", "Material", "StaticSolution", "advance",
+           "cantilever_equilibrium", "energy_and_scale", "from_strain", "momentum_maps",
+           "seed_end_motion", "space_energy", "straight", "strain_range", "time_energy", "XI_0",
+           "XI_1"]
