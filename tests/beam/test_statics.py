@@ -117,3 +117,48 @@ def test_bad_input_and_a_failed_load_step():
         cantilever_equilibrium(BEAM, 4, 0.2, tip_follower_moment=(100 * np.pi * EI / L, 0, 0),
                                max_iter=1, max_bisections=0)
     assert err.value.phi.shape == (1, 5, 4, 4) and err.value.residual > 1e-12
+
+
+def shooting_follower(load, slender):
+    """The inextensible, unshearable cantilever under a follower tip force ``P``
+    perpendicular to its tip (``load = PL²/EI``, ``L = 1``), by shooting: for a trial tip
+    angle ``θ_L`` the force is the constant spatial vector ``P (cos θ_L, -sin θ_L)`` (in the
+    plane of ``(x, z)``, the tangent ``(sin θ, cos θ)``), the bending moment about ``y``,
+    ``m' = -(r' × n)_y`` with ``m(L) = 0``, and ``θ' = m`` (``EI = 1``) are integrated from
+    the tip to the clamp, and ``θ_L`` is found where ``θ(0) = 0``. Returns the tip ``(x, z)``."""
+    from scipy.integrate import solve_ivp
+
+    def shoot(theta_tip):
+        n = load * np.array([np.cos(theta_tip), -np.sin(theta_tip)])
+
+        def rhs(s, y):
+            theta, m, x, z = y
+            tx, tz = np.sin(theta), np.cos(theta)
+            return [m, -(tz * n[0] - tx * n[1]), tx, tz]
+
+        sol = solve_ivp(rhs, (1.0, 0.0), [theta_tip, 0.0, 0.0, 0.0], rtol=1e-12, atol=1e-14)
+        theta0, _, x0, z0 = sol.y[:, -1]
+        return theta0, np.array([-x0, -z0])        # the tip relative to the clamp
+
+    theta_tip = optimize.brentq(lambda t: shoot(t)[0], 1e-6, slender, xtol=1e-14)
+    return shoot(theta_tip)[1]
+
+
+@pytest.mark.parametrize("load, A", [(1.0, 80), (3.0, 160)])
+def test_follower_tip_force_against_a_shooting_method(load, A):
+    """A follower tip force perpendicular to the tip (along its body d_1), PL²/EI = 1 and 3,
+    on a slender steel beam (2 mm square: shear and axial compliance about 5e-6 of the
+    bending compliance), 8 load steps: the tip is that of the inextensible rod computed by
+    shooting to 1e-4 of L. (Measured errors of the axial coordinate, A = 40, 80, 160: 1.2e-5,
+    2.6e-6, 1.9e-7 at PL²/EI = 1; 5.3e-4, 1.3e-4, 2.9e-5 at 3: second order.)"""
+    section = CrossSection.square(0.002, nu=STEEL.nu)
+    beam = Beam(STEEL, section)
+    EI2 = STEEL.E * section.I2
+    sol = cantilever_equilibrium(beam, A, L / A,
+                                 tip_follower_force=(load * EI2 / L ** 2, 0.0, 0.0),
+                                 load_steps=8)
+    assert float(sol.residual.max()) <= 1e-12
+    x, z = shooting_follower(load, np.pi)
+    assert abs(sol.tip[0] / L - x) <= 1e-4 and abs(sol.tip[2] / L - z) <= 1e-4, (
+        sol.tip / L, x, z)
+    assert abs(sol.tip[1]) <= 1e-12

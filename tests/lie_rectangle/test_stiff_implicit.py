@@ -64,13 +64,13 @@ def test_free_beam_converges_at_every_step_and_keeps_its_momentum_map(free):
     assert np.abs(tip - tip[0]).max() >= 0.01          # a genuine motion (cm)
 
 
+@pytest.mark.parametrize("free", ["time-midpoint"], indirect=True)
 def test_time_midpoint_energy_is_bounded(free):
     """The time-midpoint cell: the energy error in the last tenth at most twice that of the
     first tenth. (The box scheme's energy ignores its checkerboard mode: measured 2.04 times
-    here, documented, not asserted.)"""
+    here, documented in docs/rectangle_lie.md, not asserted.)"""
     scenario, sol = free
-    if scenario.beam.quadrature != "time-midpoint":
-        pytest.skip("asserted for the time-midpoint cell")
+    assert scenario.beam.quadrature == "time-midpoint"
     first, last, scale = energy_errors(scenario, sol)
     assert last <= 2 * first and first <= 2e-2 * scale, (first, last, scale)
 
