@@ -1,16 +1,53 @@
-"""Test session set-up: float64 (importing msvi).
+"""Test session set-up: float64 (importing msvi), a persistent compilation cache, and the
+compiled programs released between the work units of a worker.
 
-No persistent compilation cache: with one (JAX's, in a folder of the run), the XLA CPU
-executable serializer that writes it (``executable.serialize()`` in
-``compilation_cache.put_executable_and_time``) aborted or crashed a test worker with a
-segmentation fault in three of about ten full runs of the suite, each time while writing a
-different program (a gradient march, a user's closed-form triangle step, the trapezoidal
-beam step with both ends prescribed). Programs are still compiled once per worker process
-and reused by its later tests (the marches take their constants as data); the files that
-share programs are run on one worker (below).
+The compiled XLA programs of the session are kept in a temporary folder created once per run
+(by the main process; the xdist workers and the command-line subprocesses of the tests inherit
+its path through the environment), so that a program compiled once is not compiled again by a
+later test, a subprocess or the test that started it. Each worker process writes to a folder
+of its own (with the subprocesses it starts), so that no two processes of the run race on one
+cache entry; a folder the run created is removed at its end.
+
+Every XLA CPU executable keeps its code in memory mappings of its own (about 4000 for the
+programs of one beam test file), and a process may hold only ``vm.max_map_count`` (65530
+here) of them: a worker that kept every program of its share of the suite ran out of
+mappings late in the run, and LLVM's allocation failed inside a compilation or a cache write
+(a segmentation fault of the worker). The programs of a work unit (a file, or the files of a
+shared group below) are therefore released when the worker moves on to another
+(``jax.clear_caches()``, 4500 mappings back to 700); a program needed again later is read
+back from the persistent cache.
 """
 
-import msvi  # noqa: F401  (enables float64 before any test builds arrays)
+import atexit
+import os
+import shutil
+import tempfile
+
+_RUN_CACHE = "MSVI_TEST_COMPILATION_CACHE"
+
+if _RUN_CACHE not in os.environ:
+    _folder = tempfile.mkdtemp(prefix="msvi-jax-cache-")
+    os.environ[_RUN_CACHE] = _folder
+    atexit.register(shutil.rmtree, _folder, ignore_errors=True)
+
+_OWN = "MSVI_TEST_OWN_COMPILATION_CACHE"   # set where the folder is the run's, not the user's
+
+if "JAX_COMPILATION_CACHE_DIR" not in os.environ or os.environ.get(_OWN) == "1":
+    os.environ[_OWN] = "1"
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = os.path.join(
+        os.environ[_RUN_CACHE], os.environ.get("PYTEST_XDIST_WORKER", "main"))
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES", "-1")
+
+import jax  # noqa: E402
+
+jax.config.update("jax_compilation_cache_dir", os.environ["JAX_COMPILATION_CACHE_DIR"])
+jax.config.update("jax_persistent_cache_min_compile_time_secs",
+                  float(os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"]))
+jax.config.update("jax_persistent_cache_min_entry_size_bytes",
+                  int(os.environ["JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES"]))
+
+import msvi  # noqa: E402, F401  (enables float64 before any test builds arrays)
 
 
 # -- the work units of the two test workers ------------------------------------------------
@@ -22,7 +59,9 @@ import msvi  # noqa: F401  (enables float64 before any test builds arrays)
 # worker's compilation cache by the others. The scheduler hands the groups out largest
 # (in number of tests) first, as the workers become free.
 
-import pytest
+import gc  # noqa: E402
+
+import pytest  # noqa: E402
 
 SHARED_GROUPS = {
     # the beam of Sec. 5 on triangles: the seed's example (steel, its grid and end motion,
@@ -58,3 +97,15 @@ def pytest_collection_modifyitems(config, items):
             except ValueError:          # a test file outside the project
                 path = str(item.path)
             item.add_marker(pytest.mark.xdist_group(_GROUP_OF.get(path, path)))
+
+
+def _group(item) -> str | None:
+    marker = item.get_closest_marker("xdist_group")
+    return marker.args[0] if marker and marker.args else None
+
+
+def pytest_runtest_teardown(item, nextitem):
+    """Release the compiled programs at the end of a work unit (module docstring)."""
+    if nextitem is None or _group(nextitem) != _group(item):
+        jax.clear_caches()
+        gc.collect()
