@@ -230,7 +230,16 @@ def chord_banded(equation: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
     A loop iteration is a sequence of separately dispatched kernels and a refresh a
     conditional: this pays where a solve is known to take about that many steps (the level
     step of a march, :mod:`msvi.solvers.level_step`).
+
+    ``globalized``: every step must pass Deuflhard's natural monotonicity test (a chord step
+    that fails it is discarded and the Jacobian refactored, a Newton step is halved, down to
+    ``min_step``; :func:`_globalized`), for the first guesses far from the solution of the
+    implicit marches at large time steps (docs/rectangle_lie.md, "Stiff beams"). Not with
+    ``unrolled``.
     """
+    if globalized and unrolled:
+        raise ValueError(f"globalized=True takes no unrolled steps, got unrolled={unrolled!r}")
+
     def factored(lower, diag, upper):
         return cyclic_reduction.factor(lower, diag, upper), block_row_sums(lower, diag, upper)
 
@@ -331,9 +340,8 @@ def _globalized(evaluate, prepare, test, result, z0, e0, x0, factors0, sums0, do
     saturate near 1 far from the solution, are not a merit function), with ``‖·‖`` the RMS
     norm of the unknowns scaled component by component (by the largest value of the
     component in ``z_0`` or in its first correction, at least ``1e-3`` of the largest
-    component's). The correction at the accepted
-    iterate is the next step's, so that a chord step costs one evaluation of ``E`` and one
-    solve, as without the test.
+    component's). The correction at the accepted iterate is the next step's, so that a
+    chord step costs one evaluation of ``E`` and one solve, as without the test.
 
     * A chord step (``F`` factored at an earlier iterate or an earlier solve) that fails the
       test is discarded, and ``F`` is refactored at ``z_k``: the next step is Newton's.
