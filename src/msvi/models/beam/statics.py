@@ -54,17 +54,21 @@ __all__ = ["StaticSolution", "cantilever_equilibrium", "straight_clamp"]
 
 @dataclasses.dataclass(frozen=True)
 class StaticSolution:
-    """A static equilibrium: ``g`` ``(A+1, 4, 4)`` the configuration, ``strain`` ``(A, 6)``
-    the deviations ``e_a = η_a - E6``; ``load_factors`` the load steps ``λ`` solved (the
-    last is 1), with their Newton ``iterations``, final relative ``residual`` and
-    equilibrium configurations ``path`` ``(K, A+1, 4, 4)``."""
+    """A static equilibrium: ``strain`` ``(A, 6)`` the deviations ``e_a = η_a - E6``;
+    ``load_factors`` the load steps ``λ`` solved (the last is 1), with their Newton
+    ``iterations``, final relative ``residual`` and equilibrium configurations ``path``
+    ``(K, A+1, 4, 4)``; :attr:`g` the last of them."""
 
-    g: np.ndarray
     strain: np.ndarray
     load_factors: np.ndarray
     iterations: np.ndarray
     residual: np.ndarray
     path: np.ndarray
+
+    @property
+    def g(self) -> np.ndarray:
+        """The configuration ``(A+1, 4, 4)`` under the full loads."""
+        return self.path[-1]
 
     @property
     def tip(self) -> np.ndarray:
@@ -200,5 +204,5 @@ def cantilever_equilibrium(beam: Beam, A: int, ds: float, *, tip_force=(0.0, 0.0
                 f"factors {[round(f, 6) for f in factors]} are kept in .phi",
                 node=(0, int(node) + 1), residual=rel, iterations=max_iter, phi=phi)
         increment /= 2.0
-    return StaticSolution(kept[-1], np.asarray(e), np.asarray(factors), np.asarray(iters),
+    return StaticSolution(np.asarray(e), np.asarray(factors), np.asarray(iters),
                           np.asarray(residuals), np.stack(kept))
