@@ -101,7 +101,8 @@ def _vector_flow(lag: DiscreteLagrangian, grid: Grid, first, second, low, high, 
     return Evolution(phi.reshape(*grid.shape, *F), None, ok, rel)
 
 
-def _lie_flow(lag, grid: Grid, first, second, low, high, rtol, max_iter, closed_form):
+def _lie_flow(lag, grid: Grid, first, second, low, high, rtol, max_iter, closed_form,
+              forcing=None):
     n, N = lag.matrix_size, grid.N
     eye = jnp.broadcast_to(jnp.eye(n), (N + 1, n, n))
     lv = _side(low, N + 1, (n, n), grid, eye, "first")
@@ -113,7 +114,7 @@ def _lie_flow(lag, grid: Grid, first, second, low, high, rtol, max_iter, closed_
     g, rates, ok, rel = module.evolve(
         lag, grid, jnp.asarray(first, jnp.float64), jnp.asarray(second, jnp.float64), lv, rv,
         left_natural=isinstance(low, Natural), right_natural=isinstance(high, Natural),
-        rtol=rtol, max_iter=max_iter, closed_form=closed_form)
+        rtol=rtol, max_iter=max_iter, closed_form=closed_form, forcing=forcing)
     return Evolution(g, rates, ok, rel)
 
 
@@ -128,29 +129,36 @@ def _check(lagrangian, grid, first, second, rtol, max_iter) -> None:
     check_real(second, "second")
 
 
-def _flow(lagrangian, grid, first, second, low, high, rtol, max_iter, closed_form):
+def _flow(lagrangian, grid, first, second, low, high, rtol, max_iter, closed_form,
+          forcing=None):
     if isinstance(lagrangian, DiscreteLagrangian):
         if closed_form:
             raise ValueError("closed_form=True: vector-space densities have no closed-form "
                              "step")
+        if forcing is not None:
+            raise ValueError("forcing: the nodal forces of msvi.lie.forcing act on group "
+                             "fields (LieLagrangian, LieRectangleLagrangian)")
         return _vector_flow(lagrangian, grid, first, second, low, high, rtol, max_iter)
     if isinstance(lagrangian, (LieLagrangian, LieRectangleLagrangian)):
         return _lie_flow(lagrangian, grid, first, second, low, high, rtol, max_iter,
-                         closed_form)
+                         closed_form, forcing)
     raise TypeError(f"a flow takes a DiscreteLagrangian, LieLagrangian or "
                     f"LieRectangleLagrangian, got {type(lagrangian).__name__}")
 
 
 def time_flow(lagrangian, grid: Grid, first, second, *, left="natural", right="natural",
-              rtol: float = 1e-12, max_iter: int = 25, closed_form: bool = False) -> Evolution:
+              rtol: float = 1e-12, max_iter: int = 25, closed_form: bool = False,
+              forcing=None) -> Evolution:
     """The time march from the levels ``φ^0 = first``, ``φ^1 = second`` (``(A+1, *F)`` or
     ``(A+1, n, n)``) as a JAX function (module docstring). ``left``, ``right``: ``"natural"``
     or prescribed values at ``a = 0, A`` (a constant, an array ``(N+1, ...)`` over ``j``, or a
     function of ``t`` for a concrete grid). ``closed_form``: the density's closed-form step
-    (the beam with the Cayley map)."""
+    (the beam with the Cayley map). ``forcing``: nodal forces on a group field
+    (:mod:`msvi.lie.forcing`; their data traced, so derivatives with respect to load
+    magnitudes and damping coefficients flow)."""
     _check(lagrangian, grid, first, second, rtol, max_iter)
     return _flow(lagrangian, grid, first, second, as_condition(left, "a=0"),
-                 as_condition(right, "a=A"), rtol, max_iter, closed_form)
+                 as_condition(right, "a=A"), rtol, max_iter, closed_form, forcing)
 
 
 def space_flow(lagrangian, grid: Grid, first, second, *, initial="natural", final="natural",

@@ -24,6 +24,7 @@ from ..solvers._validate import check_group_march
 from ..solvers.boundary import Natural, as_condition
 from .march_state import MarchState
 from ..solvers.solution import Solution
+from .forcing import Forcing
 from .lagrangian import LieLagrangian
 from .march_data import check_march_data, side_values
 from .rectangle import LieRectangleLagrangian
@@ -36,11 +37,11 @@ __all__ = ["MarchState", "evolve", "flow", "lie_space_stepping", "lie_time_stepp
 def _march(lag: LieLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
            level_name: str, node_of=lambda j, a: (j, a), on_chunk=None,
            resume: MarchState | None = None, closed_form: bool = False,
-           save_every: int = 1) -> driver.History:
+           save_every: int = 1, forcing: Forcing | None = None) -> driver.History:
     """The checked data, the plan and the driver's march."""
     g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
     plan = TrianglePlan(lag, grid, isinstance(left, Natural), isinstance(right, Natural),
-                        float(rtol), int(max_iter), bool(closed_form))
+                        float(rtol), int(max_iter), bool(closed_form), forcing)
     sides = (jnp.asarray(side_values(lag, grid, left, "first")),
              jnp.asarray(side_values(lag, grid, right, "last")))
     return driver.march(stepper_for(plan), plan, g0, g1, sides, chunk=chunk, node_of=node_of,
@@ -52,7 +53,7 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
                       right="natural", rtol: float = 1e-12, max_iter: int = 25,
                       chunk: int = 256, on_chunk=None,
                       resume: MarchState | None = None, closed_form: bool = False,
-                      save_every: int = 1) -> Solution:
+                      save_every: int = 1, forcing: Forcing | None = None) -> Solution:
     """March (4.7) in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` for (4.8) or prescribed group elements (constant,
@@ -89,7 +90,14 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     agree with the generic Newton solve to the solve's tolerance, and the momentum maps are
     conserved to a few ε per step, not quite as tightly as by the generic solve (see
     docs/performance.md). Default: the generic solve with automatic differentiation.
+
+    ``forcing``: external and dissipative nodal forces (a :class:`~msvi.lie.forcing.Forcing`,
+    e.g. a beam's :class:`~msvi.models.beam.loads.BeamLoads`), entered by the discrete
+    Lagrange–d'Alembert principle (:mod:`msvi.lie.forcing`); on every cell.
     """
+    if forcing is not None and not isinstance(forcing, Forcing):
+        raise ValueError(f"forcing must be a msvi.lie.forcing.Forcing or None, got "
+                         f"{type(forcing).__name__}")
     # a rectangle march checks its own state (a ValueError naming what it got)
     states = () if isinstance(lagrangian, LieRectangleLagrangian) else (MarchState,)
     g0, g1 = check_group_march(lagrangian, (LieLagrangian, LieRectangleLagrangian), grid, g0,
@@ -111,7 +119,7 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
                              f"(their states hold the whole history); use save_every=1")
         out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                      as_condition(right, "a=A"), rtol, max_iter, chunk, "level",
-                     closed_form=closed_form, save_every=int(save_every))
+                     closed_form=closed_form, save_every=int(save_every), forcing=forcing)
         return Solution(out.field, grid, "lie time stepping", out.residual, out.iterations,
                         info={**_rates_info(lagrangian, out.rates, 0, "xi"),
                               "levels": out.levels, "save_every": int(save_every)})
@@ -119,10 +127,11 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
         extra = {} if resume is None else {"resume": resume}
         return rectangle_time_stepping(lagrangian, grid, g0, g1, left=left, right=right,
                                        rtol=rtol, max_iter=max_iter, chunk=chunk,
-                                       on_chunk=on_chunk, closed_form=closed_form, **extra)
+                                       on_chunk=on_chunk, closed_form=closed_form,
+                                       forcing=forcing, **extra)
     out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                  as_condition(right, "a=A"), rtol, max_iter, chunk, "level", on_chunk=on_chunk,
-                 resume=resume, closed_form=closed_form)
+                 resume=resume, closed_form=closed_form, forcing=forcing)
     return Solution(out.field, grid, "lie time stepping", out.residual, out.iterations,
                     info=_rates_info(lagrangian, out.rates, 0, "xi"))
 
@@ -180,10 +189,11 @@ def flow(plan: TrianglePlan, g0, g1, left_vals, right_vals):
 
 
 def evolve(lagrangian, grid: Grid, g0, g1, left_vals, right_vals, *, left_natural: bool,
-           right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False):
+           right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False,
+           forcing: Forcing | None = None):
     """:func:`flow` of the plan of these data (compiled once per static plan), the entry
     point of :func:`msvi.flows.time_flow`. Levels ``(A+1, n, n)``, side values
     ``(N+1, n, n)``."""
     plan = TrianglePlan(lagrangian, grid, bool(left_natural), bool(right_natural),
-                        float(rtol), int(max_iter), bool(closed_form))
+                        float(rtol), int(max_iter), bool(closed_form), forcing)
     return flow(plan, g0, g1, left_vals, right_vals)

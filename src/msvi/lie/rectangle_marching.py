@@ -37,11 +37,11 @@ __all__ = ["RectangleMarchState", "evolve", "flow", "rectangle_space_stepping",
 def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
            level_name: str, node_of=lambda j, a: (j, a), on_chunk=None,
            resume: RectangleMarchState | None = None, direction: str = "time",
-           closed_form: bool = False) -> driver.History:
+           closed_form: bool = False, forcing=None) -> driver.History:
     """The checked data, the plan and the driver's march."""
     g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
     plan = RectanglePlan(lag, grid, isinstance(left, Natural), isinstance(right, Natural),
-                         float(rtol), int(max_iter), bool(closed_form))
+                         float(rtol), int(max_iter), bool(closed_form), forcing)
     sides = (jnp.asarray(side_values(lag, grid, left, "first")),
              jnp.asarray(side_values(lag, grid, right, "last")))
     return driver.march(stepper_for(plan, direction), plan, g0, g1, sides, chunk=chunk,
@@ -53,7 +53,7 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
                             left="natural", right="natural", rtol: float = 1e-12,
                             max_iter: int = 25, chunk: int = 256, on_chunk=None,
                             resume: RectangleMarchState | None = None,
-                            closed_form: bool = False) -> Solution:
+                            closed_form: bool = False, forcing=None) -> Solution:
     """March the rectangle DCEL in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` (zero traction of the rectangle) or prescribed group
@@ -70,7 +70,10 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
     :class:`~msvi.lie.rectangle_step.ClosedFormRectangleStepper`), the same rows with the
     local solve written out (the beam's trapezoidal cells with the Cayley map:
     :class:`~msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`); the levels agree
-    with the generic solve to its tolerance. A ``ValueError`` for a density without one."""
+    with the generic solve to its tolerance. A ``ValueError`` for a density without one.
+
+    ``forcing``: nodal forces (:mod:`msvi.lie.forcing`), in the known part of each level's
+    rows (:func:`msvi.lie.rectangle_step.forced_state`)."""
     g0, g1 = check_group_march(lagrangian, (LieRectangleLagrangian,), grid, g0, g1, rtol=rtol,
                                max_iter=max_iter, chunk=chunk, on_chunk=on_chunk)
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
@@ -79,7 +82,7 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
                          f"map have one); use closed_form=False")
     out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"), as_condition(right, "a=A"),
                  rtol, max_iter, chunk, "level", on_chunk=on_chunk, resume=resume,
-                 direction="time", closed_form=closed_form)
+                 direction="time", closed_form=closed_form, forcing=forcing)
     return Solution(out.field, grid, f"lie time stepping ({lagrangian.quadrature} rectangles)",
                     out.residual, out.iterations, info={"xi": out.rates})
 
@@ -139,10 +142,11 @@ def flow(plan: RectanglePlan, g0, g1, left_vals, right_vals):
 
 
 def evolve(lagrangian, grid: Grid, g0, g1, left_vals, right_vals, *, left_natural: bool,
-           right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False):
+           right_natural: bool, rtol: float, max_iter: int, closed_form: bool = False,
+           forcing=None):
     """:func:`flow` of the plan of these data (compiled once per static plan), the entry
     point of :func:`msvi.flows.time_flow`. Levels ``(A+1, n, n)``, side values
     ``(N+1, n, n)``."""
     plan = RectanglePlan(lagrangian, grid, bool(left_natural), bool(right_natural),
-                         float(rtol), int(max_iter), bool(closed_form))
+                         float(rtol), int(max_iter), bool(closed_form), forcing)
     return flow(plan, g0, g1, left_vals, right_vals)

@@ -66,12 +66,13 @@ from ..solvers.banded import (
 from ..solvers.newton import newton_blocks
 from ..solvers.stepper import Step, Stepper
 from .equations import level_strains, relative_rates
+from .forcing import Forcing, space_weights
 from .rectangle import LieRectangleLagrangian
 from .rectangle_march_state import RectangleMarchState, check_rectangle_resume
 from .triangle_step import orthonormalize
 
 __all__ = ["ClosedFormRectangleStepper", "RectanglePlan", "RectangleState", "RectangleStepper",
-           "generic_step", "stepper_for"]
+           "forced_state", "generic_step", "stepper_for"]
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -80,7 +81,8 @@ _EPS = float(np.finfo(np.float64).eps)
 class RectanglePlan:
     """One Lie rectangle march: the density and the grid (data: traced ``params`` and steps)
     and the kinds of the sides, the tolerance, the iteration limit and whether the density's
-    closed-form step is used (static: the key of the program)."""
+    closed-form step is used (static: the key of the program); ``forcing``: the nodal forces of
+    :mod:`msvi.lie.forcing` (``None``: none)."""
 
     lagrangian: LieRectangleLagrangian
     grid: Grid
@@ -89,6 +91,7 @@ class RectanglePlan:
     rtol: float
     max_iter: int
     closed_form: bool = False
+    forcing: Forcing | None = None
 
     @property
     def local(self) -> bool:
@@ -97,7 +100,7 @@ class RectanglePlan:
         return self.lagrangian.quadrature == "trapezoidal" and self.lagrangian.split
 
 
-register(RectanglePlan, data=("lagrangian", "grid"),
+register(RectanglePlan, data=("lagrangian", "grid", "forcing"),
          static=("left_natural", "right_natural", "rtol", "max_iter", "closed_form"))
 
 
@@ -375,6 +378,25 @@ def _banded_solve_jvp(primals, tangents):
     return out, (dz, d_up, d_up_scale, *rest)
 
 
+def forced_state(plan: RectanglePlan, state: RectangleState, j) -> RectangleState:
+    """The state of level ``j`` with the nodal forces ``f^j`` of ``plan.forcing``
+    (:mod:`msvi.lie.forcing`) in its known part: the rows of level ``j`` become
+    ``R_a^j + Δt f_a^j = 0`` (the discrete Lagrange–d'Alembert principle), with ``f^j`` at the
+    known level ``g^j`` after ``g^{j-1} = g^j τ(Δt ξ^{j-1})^{-1}``, loads per unit length
+    weighed by the rectangle's ``½, 1, ..., 1, ½``. Every solve of the level (node by node,
+    banded, closed form) takes its rows' known part from the state, so they all solve the
+    forced rows unchanged. Without forcing: ``state`` itself."""
+    if plan.forcing is None:
+        return state
+    lag, grid = plan.lagrangian, plan.grid
+    group, tau = lag.group, lag.retraction
+    g_prev = group.compose(state.g, group.inverse(tau.tau(grid.dt * state.xi_prev)))
+    f = plan.forcing.nodal(lag, grid, g_prev, state.g, grid.t0 + j * grid.dt,
+                           space_weights("rectangle", grid.A))
+    return state._replace(known=state.known + grid.dt * f,
+                          known_scale=state.known_scale + grid.dt * jnp.abs(f))
+
+
 def _jacobian_placeholder(plan: RectanglePlan, state: RectangleState) -> ChordJacobian | None:
     """What a chunk of the banded march carries before its first factored Jacobian: zeros of
     its shapes (``None`` for the node-by-node solves)."""
@@ -445,7 +467,7 @@ class RectangleStepper(Stepper):
         return _jacobian_placeholder(plan, state)
 
     def step(self, plan, state, j, sides, carry=None, first=True) -> Step:
-        return generic_step(plan, state, j, *sides, carry, first)
+        return generic_step(plan, forced_state(plan, state, j), j, *sides, carry, first)
 
     def level(self, state):
         return state.g
@@ -503,7 +525,7 @@ class ClosedFormRectangleStepper(RectangleStepper):
         return None
 
     def step(self, plan, state, j, sides, carry=None, first=True) -> Step:
-        return plan.lagrangian.closed_form_step(plan, state, j, *sides)
+        return plan.lagrangian.closed_form_step(plan, forced_state(plan, state, j), j, *sides)
 
 
 def stepper_for(plan: RectanglePlan, direction: str = "time") -> RectangleStepper:

@@ -41,10 +41,11 @@ from .march_state import MarchState, check_resume_arrays
 from ..solvers.newton import newton_blocks
 from ..solvers.stepper import Step, Stepper
 from .equations import level_strains, relative_rates
+from .forcing import Forcing, space_weights
 from .lagrangian import LieLagrangian
 
 __all__ = ["ClosedFormTriangleStepper", "TrianglePlan", "TriangleState", "TriangleStepper",
-           "generic_step", "initial_state", "orthonormalize", "stepper_for"]
+           "forced_step", "generic_step", "initial_state", "orthonormalize", "stepper_for"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,7 +53,8 @@ class TrianglePlan:
     """One Lie triangle march: the density and the grid (data: their ``params`` and steps are
     traced values of the compiled step, so a new material or step size reuses the program)
     and the kinds of the sides ``a = 0, A``, the tolerance, the iteration limit and whether
-    the density's closed-form step is used (static: the key of the program)."""
+    the density's closed-form step is used (static: the key of the program); ``forcing``: the
+    nodal forces of :mod:`msvi.lie.forcing` (``None``: none)."""
 
     lagrangian: LieLagrangian
     grid: Grid
@@ -61,9 +63,10 @@ class TrianglePlan:
     rtol: float
     max_iter: int
     closed_form: bool = False
+    forcing: Forcing | None = None
 
 
-register(TrianglePlan, data=("lagrangian", "grid"),
+register(TrianglePlan, data=("lagrangian", "grid", "forcing"),
          static=("left_natural", "right_natural", "rtol", "max_iter", "closed_form"))
 
 
@@ -172,6 +175,73 @@ def generic_step(plan: TrianglePlan, state: TriangleState, j, left_vals, right_v
                 rate=x)
 
 
+def forced_step(plan: TrianglePlan, state: TriangleState, j, left_vals, right_vals,
+                inner) -> Step:
+    """Step ``j`` under the nodal forces ``f^j`` of ``plan.forcing`` (:mod:`msvi.lie.forcing`),
+    with the unforced step ``inner`` (:func:`generic_step` or a closed-form step, which need
+    not know about forces):
+
+    * a natural side ``a = A`` is fixed first by the forced (4.8),
+      ``Ad*_{τ(Δs η_{A-1}^j)} λ_{A-1}^j / Δs + Δt f_A^j = 0``, a Newton solve for
+      ``η_{A-1}^j`` with ``f_A`` evaluated at the level it gives (a dead load turns with the
+      end, a viscous stress sees its strain rate);
+    * the forces of the nodes ``a < A`` enter (4.7) as ``Δt f_a^j``; the step carries them in
+      the known momentum, ``Ad*_{τ(Δt ξ^{j-1})} μ^{j-1} + Δt² f^j`` (the term ``/Δt`` of
+      (4.7)), so that ``inner`` solves the forced equations as they are;
+    * ``inner`` then steps with the end as fixed (a prescribed side to it), and the next
+      level's end is the guess the unforced step makes (the last segment's relative element
+      carried over).
+
+    ``converged``, ``residual``: those of ``inner`` and, for a natural side, of the end's
+    solve after them."""
+    lag, grid = plan.lagrangian, plan.grid
+    group, tau = lag.group, lag.retraction
+    dt, ds, A, d = grid.dt, grid.ds, grid.A, lag.dim
+    t = grid.t0 + j * dt
+    weights = space_weights("triangle", A)
+    g = state.g_cur
+
+    def forces(level):
+        return plan.forcing.nodal(lag, grid, state.g_prev, level, t, weights)
+
+    if plan.right_natural:
+        last = g[A - 1]
+        at_rest = lag.deviation(jnp.zeros(d), 0)
+        e_zero = lag.deviation(jnp.zeros(d), 1)
+
+        def end_level(e):
+            return g.at[A].set(orthonormalize(
+                group.compose(last, tau.tau(ds * lag.rate(e, 1)))))
+
+        def end_equation(e):
+            e = e[0]
+            _, _, lam = lag.momenta_of_deviations(last, at_rest, e, dt, ds, j, A - 1)
+            _, _, lam_ref = lag.momenta_of_deviations(last, at_rest, e_zero, dt, ds, j, A - 1)
+            stress = group.coAd(tau.tau(ds * lag.rate(e, 1)), lam)
+            f_end = forces(end_level(e))[A] if plan.forcing.acts_at_free_end else jnp.zeros(d)
+            r = stress / ds + dt * f_end
+            scale = jnp.max(jnp.abs(stress) / ds + jnp.abs(lam_ref) / ds + dt * jnp.abs(f_end))
+            return r[None], scale[None]
+
+        e0 = lag.deviation(relative_rates(lag, last, g[A], ds), 1)
+        end = newton_blocks(end_equation, e0[None], plan.rtol, plan.max_iter)
+        g = end_level(end.z[0])
+        right_vals = right_vals.at[j + 1].set(g[A])      # replaced below
+    f = forces(g)
+    kicked = state._replace(g_cur=g, m_prev=state.m_prev + dt**2 * f[:A])
+    inner_plan = dataclasses.replace(plan, right_natural=False) if plan.right_natural else plan
+    out = inner(inner_plan, kicked, j, left_vals, right_vals)
+    if not plan.right_natural:
+        return out
+    g_next = out.state.g_cur
+    segment = group.compose(group.inverse(g[A - 1]), g[A])
+    g_next = g_next.at[A].set(orthonormalize(group.compose(g_next[A - 1], segment)))
+    return out._replace(state=out.state._replace(g_cur=g_next),
+                        converged=jnp.concatenate([out.converged, end.converged]),
+                        residual=jnp.concatenate([out.residual, end.residual]),
+                        iterations=jnp.maximum(out.iterations, end.iterations), end=g[A])
+
+
 @dataclasses.dataclass(frozen=True)
 class TriangleStepper(Stepper):
     """The Lie triangle march with the generic local solve (module docstring). State:
@@ -182,6 +252,8 @@ class TriangleStepper(Stepper):
         return initial_state(plan, first, second)
 
     def step(self, plan, state, j, sides, carry=None, first=True) -> Step:
+        if plan.forcing is not None:
+            return forced_step(plan, state, j, *sides, generic_step)
         return generic_step(plan, state, j, *sides)
 
     def level(self, state):
@@ -237,6 +309,8 @@ class ClosedFormTriangleStepper(TriangleStepper):
     is one."""
 
     def step(self, plan, state, j, sides, carry=None, first=True) -> Step:
+        if plan.forcing is not None:
+            return forced_step(plan, state, j, *sides, plan.lagrangian.closed_form_step)
         return plan.lagrangian.closed_form_step(plan, state, j, *sides)
 
 
