@@ -500,7 +500,7 @@ def _stability_problem(path: str):
                                    f"square section")
         sides = ("natural", "natural")
         if march.direction == "time":
-            sides = tuple("prescribed" if s == "clamped" else "natural"
+            sides = tuple("prescribed" if s in ("clamped", "prescribed") else "natural"
                           for s in (config.sides.left, config.sides.right))
         extra = {}
         if config.initial.kind == "shape":

@@ -237,13 +237,92 @@ SPACE_DATA = ("seed-end-motion", "driven-end", "measured-end")
 
 class BeamSides(_Table):
     """Time stepping: ``left`` (``a = 0``) and ``right`` (``a = A``), ``natural`` (zero
-    traction (4.8)) or ``clamped`` (held where it starts). Space stepping: ``initial`` and
-    ``final`` (``j = 0, N``), natural only (zero momentum (4.9))."""
+    traction (4.8)), ``clamped`` (held where it starts) or ``prescribed`` (moved through the
+    poses of ``left_motion`` / ``right_motion``: a CSV file of one section's poses or a
+    NetCDF ``solution.nc``, whose first or last node is read; docs/config.md). Space
+    stepping: ``initial`` and ``final`` (``j = 0, N``), natural only (zero momentum (4.9))."""
 
-    left: Literal["natural", "clamped"] | None = None
-    right: Literal["natural", "clamped"] | None = None
+    left: Literal["natural", "clamped", "prescribed"] | None = None
+    right: Literal["natural", "clamped", "prescribed"] | None = None
+    left_motion: str | None = None
+    right_motion: str | None = None
     initial: Literal["natural"] | None = None
     final: Literal["natural"] | None = None
+
+    @model_validator(mode="after")
+    def _motions(self):
+        for side in ("left", "right"):
+            kind, motion = getattr(self, side), getattr(self, f"{side}_motion")
+            if kind == "prescribed" and not motion:
+                raise ValueError(f"{side} = 'prescribed' needs {side}_motion, the file of its "
+                                 f"poses")
+            if motion and kind != "prescribed":
+                raise ValueError(f"{side}_motion is the motion of a prescribed side: give "
+                                 f"{side} = 'prescribed'")
+        return self
+
+
+def _increasing_rows(rows: list[list[float]]) -> list[list[float]]:
+    for k in range(1, len(rows)):
+        if not rows[k][0] > rows[k - 1][0]:
+            raise ValueError(f"row {k} (from 0): the times must increase strictly, got "
+                             f"t = {rows[k][0]!r} after {rows[k - 1][0]!r}")
+    return rows
+
+
+TableRows = Annotated[list[Annotated[list[Finite], Field(min_length=2, max_length=2)]],
+                      Field(min_length=1), AfterValidator(_increasing_rows)]
+
+
+class _LoadTable(_Table):
+    force: Vector3 = [0.0, 0.0, 0.0]
+    torque: Vector3 = [0.0, 0.0, 0.0]
+    frame: Literal["spatial", "body"] = "spatial"
+    table: TableRows | None = None
+    table_file: str | None = None
+
+    @model_validator(mode="after")
+    def _one_table(self):
+        if self.table is not None and self.table_file is not None:
+            raise ValueError("give at most one of table and table_file")
+        return self
+
+
+class PointLoadTable(_LoadTable):
+    """A force ``force`` [N] and a torque ``torque`` [N m] at the node ``node`` (``0..A``),
+    fixed in space (``frame = "spatial"``: a dead load) or in the node's body frame
+    (``"body"``: a follower load), times the amplitude of ``table`` (rows ``[t, value]``,
+    ``t`` [s] increasing, interpolated linearly, held at the end values) or of
+    ``table_file`` (a CSV file with the columns ``t`` [s] and ``value``); constant without
+    either."""
+
+    node: Annotated[int, Field(ge=0)]
+
+
+class DistributedLoadTable(_LoadTable):
+    """A force [N/m] and a torque [N m/m] per unit length along the whole beam, ``frame`` and
+    amplitude as for a point load."""
+
+
+class LoadsTable(_Table):
+    """The loads besides gravity (time stepping): ``point`` and ``distributed`` lists of
+    tables (``[[loads.point]]`` in TOML)."""
+
+    point: Annotated[list[PointLoadTable], Field(max_length=64)] = []
+    distributed: Annotated[list[DistributedLoadTable], Field(max_length=16)] = []
+
+
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+
+class DampingTable(_Table):
+    """Rayleigh damping ``α M + β K`` (time stepping): ``mass`` ``α`` [1/s] on the velocities
+    and ``stiffness`` ``β`` [s] on the strain rates (Kelvin–Voigt), numbers or six factors
+    (angular first). A mode of frequency ``ω`` gets the damping ratio ``α/(2ω) + βω/2``."""
+
+    mass: NonNegative | Annotated[list[NonNegative], Field(min_length=6, max_length=6)] = 0.0
+    stiffness: NonNegative | Annotated[list[NonNegative],
+                                       Field(min_length=6, max_length=6)] = 0.0
 
 
 class OutputTable(_Table):
@@ -274,11 +353,25 @@ class BeamConfig(_Table):
     march: BeamMarchTable = BeamMarchTable()
     initial: BeamInitial
     sides: BeamSides = BeamSides()
+    loads: LoadsTable = LoadsTable()
+    damping: DampingTable = DampingTable()
     output: OutputTable = OutputTable()
 
     @model_validator(mode="after")
     def _consistent(self):
         space = self.march.direction == "space"
+        if space and (self.loads.point or self.loads.distributed):
+            raise ValueError("loads act in time stepping: space stepping takes none")
+        if space and (self.damping.mass or self.damping.stiffness):
+            raise ValueError("damping acts in time stepping: space stepping takes none")
+        held = {0: self.sides.left, self.grid.A: self.sides.right}
+        for k, load in enumerate(self.loads.point):
+            if load.node > self.grid.A:
+                raise ValueError(f"loads.point.{k}.node: node {load.node} is beyond the last "
+                                 f"node A = {self.grid.A}")
+            if held.get(load.node) in ("clamped", "prescribed"):
+                raise ValueError(f"loads.point.{k}.node: node {load.node} is "
+                                 f"{held[load.node]}: a load there does no work")
         if space and self.initial.kind not in SPACE_DATA:
             raise ValueError("space stepping starts from end data: initial.kind must be "
                              "one of " + ", ".join(SPACE_DATA))

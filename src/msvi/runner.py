@@ -253,6 +253,42 @@ def _beam_figures(beam, solution) -> dict:
     }
 
 
+def _forced_figures(beam, solution, forcing, sides) -> dict:
+    """The work of the loads and of the damping of a forced time march [J], the change of
+    its energy ``E_L`` and the balance of the two; for a ``G``-invariant density (no gravity)
+    with both ``sides`` natural (no reaction of a held end) also the balance of ``J_L`` with
+    the impulse of the forces (msvi.lie.forcing), relative to the magnitudes of its
+    terms."""
+    import jax
+    import jax.numpy as jnp
+
+    from .lie.forcing import space_weights, spatial_impulse
+    from .models.beam import energy_and_scale, momentum_maps
+    from .models.beam.loads import work
+
+    grid, g = solution.grid, solution.phi
+    lag = beam.lagrangian
+    loads = float(np.sum(work(lag, grid, forcing.without_damping(), g)))
+    damping = float(np.sum(work(lag, grid, forcing.damping_only(), g)))
+    E, _ = energy_and_scale(beam, grid, g)
+    change = float(E[-1] - E[0])
+    out = {"loads_work_J": loads, "damping_work_J": damping, "energy_change_J": change,
+           "energy_balance_residual_J": abs(change - loads - damping)}
+    free = all(side == "natural" for side in sides)
+    if lag.invariant and free and grid.N > 2:
+        JL, _, scale, _ = momentum_maps(beam, grid, g, xi=solution.info.get("xi"))
+        weights = space_weights("triangle" if beam.quadrature == "triangle" else "rectangle",
+                                grid.A)
+        gj = jnp.asarray(g)
+        f = jax.vmap(lambda a, b, j: forcing.nodal(lag, grid, a, b, grid.t0 + j * grid.dt,
+                                                   weights))(gj[:-2], gj[1:-1],
+                                                             jnp.arange(1, grid.N))
+        impulse = np.asarray(spatial_impulse(lag, grid, gj[1:-1], f))
+        out["momentum_balance_residual"] = float(np.abs(np.diff(JL, axis=0) - impulse).max()
+                                                 / np.abs(scale).max())
+    return out
+
+
 class _Chunks:
     """Called after every chunk of a march: progress, solver details, checkpoints."""
 
@@ -373,6 +409,10 @@ def _run_beam(config: BeamConfig, scenario, out: Path, resume: bool, progress: b
             summary["largest_newton_residual"] = float(solution.residual.max())
         with np.errstate(all="ignore"):
             summary.update(_beam_figures(scenario.beam, solution))
+            forcing = scenario.options.get("forcing")
+            if forcing is not None and time_march:
+                summary.update(_forced_figures(scenario.beam, solution, forcing,
+                                               scenario.sides))
             if truth is not None:
                 summary["reconstruction_error"] = _errors_summary(solution.phi, truth, grid)
                 _noise_amplification(summary)

@@ -155,7 +155,7 @@ def stability_problem(config, scenario):
         sides = ("natural", "natural")
         extra = {}
         if march.direction == "time":
-            sides = tuple("prescribed" if s == "clamped" else "natural"
+            sides = tuple("prescribed" if s in ("clamped", "prescribed") else "natural"
                           for s in (config.sides.left or "natural",
                                     config.sides.right or "natural"))
             extra = {"strain": tuple(config.initial.strain),

@@ -18,10 +18,11 @@ Every problem is a :class:`MeasurementError` (a ``ValueError``) naming the file,
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
+
+from .tables import read_columns
 
 __all__ = ["MeasurementError", "read_poses", "write_poses", "pose_columns", "ROTATION_TOL"]
 
@@ -60,37 +61,10 @@ def _check_times(path, t, row_name, row_offset: int) -> None:
 
 
 def _read_csv(path: Path, sections: tuple[int, ...]):
-    try:
-        with open(path, newline="") as f:
-            lines = [line for line in f if line.strip() and not line.lstrip().startswith("#")]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MeasurementError(f"{path}: unreadable: {exc}") from None
-    rows = list(csv.reader(lines))
-    if not rows:
-        raise MeasurementError(f"{path}: no header row (columns t, {', '.join(pose_columns(0))}, "
-                               f"...)")
-    header = [h.strip() for h in rows[0]]
     wanted = ["t"] + [c for k in sections for c in pose_columns(k)]
-    missing = [c for c in wanted if c not in header]
-    if missing:
-        raise MeasurementError(f"{path}: missing column{'s' if len(missing) > 1 else ''} "
-                               f"{', '.join(missing)} (the header has {', '.join(header)})")
-    index = [header.index(c) for c in wanted]
-    data = np.empty((len(rows) - 1, len(wanted)))
-    for r, row in enumerate(rows[1:], start=1):
-        if len(row) != len(header):
-            raise MeasurementError(f"{path}: row {r} has {len(row)} values, the header "
-                                   f"{len(header)}")
-        for c, i in enumerate(index):
-            try:
-                value = float(row[i])
-            except ValueError:
-                raise MeasurementError(f"{path}: row {r}, column {wanted[c]}: not a number: "
-                                       f"{row[i]!r}") from None
-            if not np.isfinite(value):
-                raise MeasurementError(f"{path}: row {r}, column {wanted[c]}: not a finite "
-                                       f"number: {row[i]!r}")
-            data[r - 1, c] = value
+    units = {"t": "s", **{c: ("m" if c[0] in "xyz" else None) for c in wanted[1:]}}
+    data = read_columns(path, units, MeasurementError,
+                        hint=f"t, {', '.join(pose_columns(0))}, ...")
     if data.shape[0] < 2:
         raise MeasurementError(f"{path}: {data.shape[0]} data rows; at least 2 are needed")
     t = data[:, 0]

@@ -232,6 +232,23 @@ def _beam(material: Material, section: CrossSection, gravity: tuple, retraction:
     return beam
 
 
+def _prescribed(path: str, grid: Grid, side: str):
+    """The poses of a prescribed side at the grid's times, from the file ``path``: the
+    section 0 of a CSV file, the first (``left``) or last (``right``) node of a NetCDF one
+    (:mod:`msvi.io.measurements`)."""
+    from ...io.measurements import MeasurementError, read_poses
+
+    key = f"sides.{side}_motion"
+    netcdf = not str(path).lower().endswith(".csv")
+    node = grid.A if side == "right" and netcdf else 0
+    try:
+        t, g = read_poses(path, (node,))
+        poses = PoseTable(t, g[:, 0]).poses(grid.times)
+    except (MeasurementError, ValueError) as exc:
+        raise ValueError(f"{key}: {exc}") from None
+    return lambda g0, g1: poses
+
+
 def _side(name: str):
     if name == "natural":
         return "natural"
@@ -240,6 +257,43 @@ def _side(name: str):
     if name == "clamped-last":
         return lambda g0, g1: g0[-1]
     raise ValueError(f"side must be natural or clamped, got {name!r}")
+
+
+def _amplitude(table: dict, key: str):
+    """The ``Table`` of a load's ``table`` rows or ``table_file`` (CSV ``t``, ``value``)."""
+    from .loads import Table
+    from ...io.tables import read_table
+
+    if table.get("table") is not None:
+        rows = np.asarray(table["table"], float)
+        return Table(rows[:, 0], rows[:, 1])
+    if table.get("table_file"):
+        try:
+            t, v = read_table(table["table_file"], "value")
+        except ValueError as exc:
+            raise ValueError(f"{key}.table_file: {exc}") from None
+        return Table(t, v)
+    return None
+
+
+def _loads(loads: dict, damping: dict):
+    """The :class:`~msvi.models.beam.loads.BeamLoads` of the ``loads`` and ``damping`` tables
+    (``None``: neither loads nor damping)."""
+    from .loads import BeamLoads, Damping, DistributedLoad, PointLoad
+
+    point = tuple(PointLoad(int(p["node"]), tuple(p.get("force", (0.0,) * 3)),
+                            tuple(p.get("torque", (0.0,) * 3)),
+                            p.get("frame", "spatial") == "body",
+                            _amplitude(p, f"loads.point.{k}"))
+                  for k, p in enumerate(loads.get("point", [])))
+    distributed = tuple(DistributedLoad(tuple(p.get("force", (0.0,) * 3)),
+                                        tuple(p.get("torque", (0.0,) * 3)),
+                                        p.get("frame", "spatial") == "body",
+                                        _amplitude(p, f"loads.distributed.{k}"))
+                        for k, p in enumerate(loads.get("distributed", [])))
+    out = BeamLoads(point, distributed, Damping(damping.get("mass", 0.0),
+                                                damping.get("stiffness", 0.0)))
+    return None if out.empty else out
 
 
 def build(spec: dict) -> BeamScenario:
@@ -284,8 +338,13 @@ def build(spec: dict) -> BeamScenario:
         sides_t = ("natural", "natural")
     else:
         left, right = sides.get("left", "natural"), sides.get("right", "natural")
-        sides_t = (_side("clamped-first" if left == "clamped" else left),
-                   _side("clamped-last" if right == "clamped" else right))
+        sides_t = (_prescribed(sides["left_motion"], grid, "left") if left == "prescribed"
+                   else _side("clamped-first" if left == "clamped" else left),
+                   _prescribed(sides["right_motion"], grid, "right") if right == "prescribed"
+                   else _side("clamped-last" if right == "clamped" else right))
+        forcing = _loads(spec.get("loads", {}), spec.get("damping", {}))
+        if forcing is not None:
+            march["forcing"] = forcing
     driven = _driven(spec["initial"], grid) if direction == "space" else None
     return BeamScenario(spec["name"], spec.get("description", ""), beam, grid, direction,
                         _initial(spec["initial"], retraction), sides_t, march, spec, driven)
