@@ -92,27 +92,33 @@ def test_forced_momentum_balance(quadrature, closed_form):
 @pytest.mark.parametrize("quadrature, dt, N", [("triangle", 1e-4, 8000),
                                                 ("time-midpoint", 1e-3, 800)])
 def test_damped_cantilever_settles_to_the_static_equilibrium(quadrature, dt, N):
-    """A cantilever (L = 0.1 m, A = 10) at rest under a suddenly applied dead tip force with
-    FL²/EI = 1, its first mode critically damped (α = 2ω₁) and its fast ones by β = 2e-5 s:
-    after 0.8 s the tip stands where the independent Newton solve of the static problem
-    (msvi.models.beam.statics, the same discrete strain energy) puts it, to 1e-9 L (measured
-    2e-11 L on triangles, 5e-11 L on time-midpoint cells at ten times the step), and the
-    tip's last change per step is below 1e-12 m: the forced free-end condition on triangles
-    and the loaded natural row of the rectangles are the static ones."""
+    """A cantilever (L = 0.1 m, A = 10) at rest under gravity and suddenly applied loads (a
+    dead tip force with FL²/EI = 1, a follower force and torque at the middle node, a dead
+    lateral load per length), its first mode critically damped (α = 2ω₁) and its fast ones
+    by β = 2e-5 s: after 0.8 s every node stands where the independent Newton solve of the
+    static problem (msvi.models.beam.statics with the same loads and the cell's weights)
+    puts it, to 1e-9 L (measured 8e-12 L on triangles, 5e-11 L on time-midpoint cells at ten
+    times the step), and the tip's last change per step is below 1e-12 m: the forced
+    free-end condition of the triangles, the loaded natural row of the rectangles and the
+    nodal forces are those of the static solve."""
     A = 10
     ds = L / A
     F = EI / L**2
-    beam = Beam(RUBBER, SECTION, quadrature=quadrature)
-    static = cantilever_equilibrium(beam, A, ds, tip_force=(0.0, F, 0.0))
-    loads = BeamLoads(point=(PointLoad(A, force=(0.0, F, 0.0)),),
-                      damping=Damping(mass=2 * OMEGA1, stiffness=2e-5))
+    beam = Beam(RUBBER, SECTION, gravity=(0.0, -9.81, 0.0), quadrature=quadrature)
+    loads = BeamLoads(point=(PointLoad(A, force=(0.0, F, 0.0)),
+                             PointLoad(5, force=(0.3 * F, 0.0, 0.0),
+                                       torque=(0.0, 0.0, 0.01 * F * L), follower=True)),
+                      distributed=(DistributedLoad(force=(F / L, 0.0, 0.0)),))
+    static = cantilever_equilibrium(beam, A, ds, loads=loads, load_steps=2)
+    damped = BeamLoads(loads.point, loads.distributed,
+                       Damping(mass=2 * OMEGA1, stiffness=2e-5))
     g0 = straight(A, ds)
     sol = lie_time_stepping(beam.lagrangian, Grid(N=N, A=A, dt=dt, ds=ds), g0, g0,
-                            left=CLAMP, closed_form=quadrature == "triangle", forcing=loads)
+                            left=CLAMP, closed_form=quadrature == "triangle", forcing=damped)
+    assert np.abs(sol.phi[-1, :, :3, 3] - static.g[:, :3, 3]).max() <= 1e-9 * L
     tip = sol.phi[:, -1, :3, 3]
-    assert np.abs(tip[-1] - static.g[-1, :3, 3]).max() <= 1e-9 * L
     assert np.abs(tip[-1] - tip[-2]).max() <= 1e-12
-    assert abs(tip[-1, 1]) >= 0.3 * L                         # a large deflection
+    assert np.hypot(*tip[-1, :2]) >= 0.2 * L                  # a large deflection
 
 
 def test_energy_balance_of_a_damped_free_decay():

@@ -9,12 +9,16 @@ potential energy (the negative of the density (5.1) at ``ξ = 0``, summed over t
     V = Σ_{a<A} Δs Φ(η_a) + Σ_a w_a Δs Π(g_a) - <F, r_A>,
     η_a = τ^{-1}(g_a^{-1} g_{a+1})/Δs,   Φ(η) = ½ <C(η - E6), η - E6>,
 
-with the trapezoidal weights ``w_0 = w_A = ½`` (else ``1``) for the gravity potential and
-``F`` a dead force at the free end (spatial frame), and of the virtual work of the follower
-loads at the free end (a force ``f`` and a moment ``m`` in its body frame): the discrete
-Lagrange-d'Alembert principle of the loads,
+with the weights ``w_a`` of the cell's quadrature for the gravity potential (those of
+:func:`msvi.lie.forcing.space_weights`: ``1, ..., 1, 0`` on triangles, whose density puts the
+gravity of a segment at its first node, ``½, 1, ..., 1, ½`` on rectangles; the equilibrium is
+then exactly the state at rest of the cell's time march) and ``F`` a dead force at the free
+end (spatial frame), and of the virtual work of the follower loads at the free end (a force
+``f`` and a moment ``m`` in its body frame) and of the nodal forces ``f_a(g)`` of any other
+loads (:mod:`msvi.models.beam.loads`, with the same weights for loads per length): the
+discrete Lagrange-d'Alembert principle of the loads,
 
-    δV = <(m, f), ζ_A>   for every variation with  δg_A = g_A ζ̂_A.
+    δV = <(m, f), ζ_A> + Σ_a <f_a(g), ζ_a>   for every variation ``δg_a = g_a ζ̂_a``.
 
 **Unknowns: the strains.** With the clamped end ``g_0`` given, the configuration is
 ``g_{a+1} = g_a τ(Δs (E6 + e_a))`` for the deviations ``e_a = η_a - E6`` (``a = 0..A-1``),
@@ -45,8 +49,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from ...errors import NewtonError
+from ...grid import Grid
 from ...lie import se3
+from ...lie.forcing import space_weights
 from .density import E6, Beam
+from .loads import BeamLoads
 from .params import BeamParams
 
 __all__ = ["StaticSolution", "cantilever_equilibrium", "straight_clamp"]
@@ -100,10 +107,9 @@ def _configuration(tau, g0, e, ds):
     return jnp.concatenate([g0[None], rest])
 
 
-def _rows(tau, params: BeamParams, g0, e, ds, loads):
+def _rows(tau, params: BeamParams, g0, e, ds, loads, forcing, factor, grid, weights):
     """``(R, S)``: the rows ``∂V/∂e - Q`` ``(A, 6)`` and the scale of their terms."""
     dead, follower = loads[:3], loads[3:]          # F (spatial); (m, f) (body frame)
-    weights = jnp.ones(e.shape[0] + 1).at[0].set(0.5).at[-1].set(0.5)
 
     def internal(e):
         return ds * jnp.sum(0.5 * params.stiffness * e ** 2)
@@ -113,26 +119,32 @@ def _rows(tau, params: BeamParams, g0, e, ds, loads):
         gravity = -params.line_density * g[:, :3, 3] @ params.gravity
         return ds * jnp.sum(weights * gravity) - dead @ g[-1, :3, 3]
 
-    def tip_twist(e, d):
-        """``ζ_A = (g_A^{-1} δg_A)^∨`` for the variation ``d`` of the strains."""
-        g, dg = jax.jvp(lambda x: _configuration(tau, g0, x, ds)[-1], (e,), (d,))
-        return se3.vee(se3.compose(se3.inverse(g), dg))
+    def twists(e, d):
+        """``ζ_a = (g_a^{-1} δg_a)^∨`` of every node for the variation ``d`` of the strains."""
+        g, dg = jax.jvp(lambda x: _configuration(tau, g0, x, ds), (e,), (d,))
+        return jax.vmap(lambda a, b: se3.vee(se3.compose(se3.inverse(a), b)))(g, dg)
 
     inner = jax.grad(internal)(e)
     outer = jax.grad(external)(e)
-    # Q = (∂ζ_A/∂e)^T (m, f): the transpose of the tip's tangent map, by reverse mode
-    _, pullback = jax.vjp(lambda d: tip_twist(e, d), jnp.zeros_like(e))
-    (q,) = pullback(follower)
+    # Q = Σ_a (∂ζ_a/∂e)^T f_a: the transpose of the nodes' tangent map, by reverse mode, for
+    # the follower loads at the tip (m, f) and the nodal forces f_a(g) of ``forcing``
+    f = jnp.zeros((e.shape[0] + 1, 6)).at[-1].set(follower)
+    if forcing is not None:
+        g = _configuration(tau, g0, e, ds)
+        f = f + factor * forcing.nodal(None, grid, g, g, 0.0, weights)
+    _, pullback = jax.vjp(lambda d: twists(e, d), jnp.zeros_like(e))
+    (q,) = pullback(f)
     rows = inner + outer - q
     scale = jnp.max(jnp.abs(inner)) + jnp.max(jnp.abs(outer)) + jnp.max(jnp.abs(q))
     return rows, scale
 
 
 @functools.partial(jax.jit, static_argnums=0)
-def _newton_step(retraction, params, g0, e, ds, loads):
+def _newton_step(retraction, params, g0, e, ds, loads, forcing, factor, grid, weights):
     """One Newton correction: ``(e - J^{-1} R, max|R|/S at e, row of the worst node)``."""
     tau = retraction.tau
-    (rows, scale), jac = jax.linearize(lambda x: _rows(tau, params, g0, x, ds, loads), e)
+    (rows, scale), jac = jax.linearize(
+        lambda x: _rows(tau, params, g0, x, ds, loads, forcing, factor, grid, weights), e)
     n = e.size
     dense = jax.vmap(lambda v: jac(v.reshape(e.shape))[0].ravel())(jnp.eye(n)).T
     step = jnp.linalg.solve(dense, rows.ravel()).reshape(e.shape)
@@ -145,6 +157,7 @@ def _newton_step(retraction, params, g0, e, ds, loads):
 def cantilever_equilibrium(beam: Beam, A: int, ds: float, *, tip_force=(0.0, 0.0, 0.0),
                            tip_follower_force=(0.0, 0.0, 0.0),
                            tip_follower_moment=(0.0, 0.0, 0.0), clamp=None,
+                           loads: BeamLoads | None = None,
                            load_steps: int = 1, rtol: float = 1e-12, max_iter: int = 25,
                            max_bisections: int = 6) -> StaticSolution:
     """The equilibrium of a beam of ``A`` elements of length ``ds`` clamped at ``a = 0``
@@ -153,7 +166,10 @@ def cantilever_equilibrium(beam: Beam, A: int, ds: float, *, tip_force=(0.0, 0.0
 
     * ``tip_force`` ``F`` [N], a dead force in the spatial frame;
     * ``tip_follower_force`` ``f`` [N] and ``tip_follower_moment`` ``m`` [N m], in the body
-      frame ``(d_1, d_2, d_3)`` of the free end (turning with it).
+      frame ``(d_1, d_2, d_3)`` of the free end (turning with it);
+    * ``loads``: point and distributed loads anywhere (a
+      :class:`~msvi.models.beam.loads.BeamLoads` without damping or time amplitudes), by
+      their virtual work ``Σ_a <f_a(g), ζ_a>``.
 
     ``load_steps``: the number ``K`` of equal load steps. The retraction is the beam's.
     Returns a :class:`StaticSolution`; a load step that fails after ``max_bisections``
@@ -165,12 +181,31 @@ def cantilever_equilibrium(beam: Beam, A: int, ds: float, *, tip_force=(0.0, 0.0
         raise ValueError(f"ds must be a positive finite number, got {ds!r}")
     if int(load_steps) != load_steps or load_steps < 1:
         raise ValueError(f"load_steps must be a positive integer, got {load_steps!r}")
-    loads = np.concatenate([np.asarray(x, float).reshape(3) for x in
-                            (tip_force, tip_follower_moment, tip_follower_force)])
-    if not np.all(np.isfinite(loads)):
+    tip = np.concatenate([np.asarray(x, float).reshape(3) for x in
+                          (tip_force, tip_follower_moment, tip_follower_force)])
+    if not np.all(np.isfinite(tip)):
         raise ValueError(f"the loads must be finite, got tip_force={tip_force!r}, "
                          f"tip_follower_force={tip_follower_force!r}, "
                          f"tip_follower_moment={tip_follower_moment!r}")
+    forcing = loads
+    if forcing is not None:
+        if not isinstance(forcing, BeamLoads):
+            raise ValueError(f"loads must be a BeamLoads, got {forcing!r}")
+        if forcing.damping is not None:
+            raise ValueError("a static solve takes no damping (the equilibrium does not "
+                             "depend on it)")
+        timed = [f"{kind}[{k}]" for kind in ("point", "distributed")
+                 for k, load in enumerate(getattr(forcing, kind)) if load.amplitude is not None]
+        if timed:
+            raise ValueError(f"a static solve takes constant loads (its load steps ramp "
+                             f"them); {', '.join(timed)} has a time amplitude")
+        for k, load in enumerate(forcing.point):
+            if load.node > A:
+                raise ValueError(f"point[{k}]: node must be 0..A = 0..{A}, got {load.node}")
+        forcing = None if forcing.empty else forcing
+    grid = Grid(N=2, A=int(A), dt=1.0, ds=float(ds))
+    weights = space_weights("triangle" if beam.quadrature == "triangle" else "rectangle",
+                            int(A))
     g0 = jnp.asarray(straight_clamp() if clamp is None else clamp, dtype=jnp.float64)
     tau = beam.retraction.tau
     e = jnp.zeros((int(A), 6))
@@ -180,11 +215,12 @@ def cantilever_equilibrium(beam: Beam, A: int, ds: float, *, tip_force=(0.0, 0.0
     bisections = 0
     while done < 1.0 - 1e-15:
         target = min(1.0, done + increment)
-        step_loads = jnp.asarray(target * loads)
+        step_loads = jnp.asarray(target * tip)
         trial, rel, node = e, np.inf, 0
         for it in range(1, max_iter + 1):
             nxt, rel, node = _newton_step(beam.retraction, beam.params, g0, trial, ds_,
-                                          step_loads)
+                                          step_loads, forcing, jnp.asarray(target), grid,
+                                          weights)
             rel = float(rel)
             if rel <= rtol:
                 break
