@@ -108,14 +108,19 @@ class MarchTable(_Table):
 
 
 class BeamMarchTable(MarchTable):
-    """The beam's march: as :class:`MarchTable`, and ``local_solve``: ``"closed-form"`` for the
-    beam's closed-form local solve of time stepping with the Cayley map on triangles
+    """The beam's march: as :class:`MarchTable`, with ``direction = "static"`` for the static
+    equilibrium of a cantilever (msvi.models.beam.statics: Newton's method in the strains
+    with ``load_steps`` equal load steps, each bisected when it fails), and
+    ``local_solve``: ``"closed-form"`` for the beam's closed-form local solve of time
+    stepping with the Cayley map on triangles
     (:class:`msvi.models.beam.cayley_step.CayleyBeamStep`) or trapezoidal rectangles
     (:class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`), the same
     equations, several times faster; ``"generic"`` for the Newton solve with automatic
     differentiation."""
 
+    direction: Literal["time", "space", "static"] = "time"
     local_solve: Literal["generic", "closed-form"] = "generic"
+    load_steps: Annotated[int, Field(ge=1, le=10_000)] = 1
 
 
 class MaterialTable(_Table):
@@ -359,6 +364,8 @@ class BeamConfig(_Table):
 
     @model_validator(mode="after")
     def _consistent(self):
+        if self.march.direction == "static":
+            return self._static()
         space = self.march.direction == "space"
         if space and (self.loads.point or self.loads.distributed):
             raise ValueError("loads act in time stepping: space stepping takes none")
@@ -383,6 +390,37 @@ class BeamConfig(_Table):
             raise ValueError("time stepping has sides left/right, not initial/final")
         if self.initial.kind == "shape":
             _admissible_shape(self.initial, self.grid)
+        return self
+
+
+    def _static(self):
+        """A static solve: the cantilever (left clamped, right natural) from the straight
+        beam at rest (``initial.kind = "shape"`` with the default strain and no velocity; its
+        ``orientation`` places the clamp), constant loads, no damping."""
+        if self.initial.kind != "shape":
+            raise ValueError("a static solve starts from the straight beam: initial.kind must "
+                             "be shape")
+        if (list(self.initial.strain) != [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+                or any(self.initial.velocity)):
+            raise ValueError("a static solve starts from the straight beam at rest: leave "
+                             "initial.strain and initial.velocity at their defaults")
+        if self.sides.left != "clamped" or (self.sides.right or "natural") != "natural":
+            raise ValueError("a static solve is of a cantilever: sides.left = 'clamped', "
+                             "sides.right = 'natural'")
+        if self.damping.mass or self.damping.stiffness:
+            raise ValueError("damping: a static equilibrium does not depend on damping; "
+                             "remove the damping table")
+        for kind in ("point", "distributed"):
+            for k, load in enumerate(getattr(self.loads, kind)):
+                if load.table is not None or load.table_file is not None:
+                    raise ValueError(f"loads.{kind}.{k}: a static solve takes constant loads "
+                                     f"(march.load_steps ramps them); remove its table")
+                if kind == "point" and load.node == 0:
+                    raise ValueError(f"loads.point.{k}.node: node 0 is clamped: a load there "
+                                     f"does no work")
+                if kind == "point" and load.node > self.grid.A:
+                    raise ValueError(f"loads.point.{k}.node: node {load.node} is beyond the "
+                                     f"last node A = {self.grid.A}")
         return self
 
 

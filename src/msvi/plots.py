@@ -42,6 +42,7 @@ from .io.atomic import atomic_write
 from .io.results import BEAM_KIND, SCALAR_KIND, TWIST, dataset_kind
 
 __all__ = [
+    "plot_equilibrium",
     "plot_node_trajectories",
     "plot_snapshots",
     "plot_space_momentum",
@@ -415,6 +416,34 @@ def plot_all(dataset, folder: str | os.PathLike) -> list[Path]:
     if "energy" in dataset.variables:
         out.append(plot_energy_error(dataset, folder / "energy_error.png"))
     return out
+
+
+def plot_equilibrium(dataset, path) -> Path:
+    """The centre line of a static equilibrium (``static_dataset``) at every load step,
+    projected on the plane of the two coordinates it spreads most in, the final one darkest
+    (its tip marked)."""
+    _require(dataset, "beam equilibrium", ("position", "load_factor"))
+    r = np.asarray(dataset["position"].values)            # (K, A+1, 3)
+    spread = np.ptp(r.reshape(-1, 3), axis=0)
+    first, second = np.argsort(spread)[::-1][:2]
+    names = ["x", "y", "z"]
+    fig = _figure(6.4, 4.8)
+    ax = fig.add_subplot(1, 1, 1)
+    K = r.shape[0]
+    for k in range(K):
+        shade = 0.25 + 0.75 * (k + 1) / K
+        label = f"λ = {float(dataset['load_factor'].values[k]):.3g}" if K <= 8 or k == K - 1 \
+            else None
+        ax.plot(r[k, :, first], r[k, :, second], "-", color=(0.1, 0.2, 0.6, shade), lw=1.5,
+                label=label)
+    ax.plot(r[-1, -1, first], r[-1, -1, second], "o", color="black", ms=4)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(_label(names[first], "m"))
+    ax.set_ylabel(_label(names[second], "m"))
+    ax.set_title(f"{dataset.attrs.get('title', 'equilibrium')}: the load steps")
+    ax.legend(fontsize="small", loc="best")
+    ax.grid(True, alpha=0.3)
+    return _save(fig, path)
 
 
 def plot_reconstruction_error(errors: dict, ds: float, times, path) -> Path:

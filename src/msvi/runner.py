@@ -505,6 +505,59 @@ def _truth_beside_stability(config, scenario, force: bool, progress: bool, log):
         return future.result(), truth     # raises the refusal
 
 
+def _run_static(config: BeamConfig, scenario, out: Path, log):
+    """A static scenario: the equilibrium (msvi.models.beam.statics), written as
+    ``equilibrium.nc`` (every load step), ``equilibrium.png`` and ``summary.json`` (the tip,
+    the load steps and their Newton iterations and residuals); a failed load step is reported
+    as ``status = "failed"`` with its node and residual, the load steps reached written."""
+    from .io.results import static_dataset, write_netcdf
+    from .plots import plot_equilibrium
+
+    grid, beam = scenario.grid, scenario.beam
+    summary = {"scenario": config.name, "description": config.description, "model": "beam",
+               "msvi_version": _version(), "direction": "static", "status": "ok",
+               "material": beam.material.name, "section": beam.section.name,
+               "quadrature": beam.quadrature, "A": grid.A, "ds": grid.ds,
+               "load_steps_asked": config.march.load_steps}
+    clock = time.perf_counter()
+    files: list = []
+    path, factors, iterations, residual = None, [], [], []
+    try:
+        solution = scenario.equilibrium()
+        path, factors = solution.path, solution.load_factors
+        iterations, residual = solution.iterations, solution.residual
+    except NewtonError as err:
+        summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
+                                                 "iterations": err.iterations,
+                                                 "message": str(err)})
+        solution = None
+        if err.phi is not None and len(factors) == 0:
+            path = None
+    summary["wall_time_s"] = time.perf_counter() - clock
+    if solution is not None:
+        tip, root = path[-1, -1, :3, 3], path[-1, 0, :3, 3]
+        straight_tip = root + grid.A * grid.ds * path[-1, 0, :3, 2]
+        summary.update({
+            "load_factors": [float(x) for x in factors],
+            "newton_iterations": [int(x) for x in iterations],
+            "largest_newton_residual": float(np.max(residual)),
+            "tip_position_m": [float(x) for x in tip],
+            "tip_displacement_m": [float(x) for x in tip - straight_tip],
+            "largest_strain": {"curvature": float(np.abs(solution.strain[:, :3]).max()),
+                               "shear": float(np.abs(solution.strain[:, 3:5]).max()),
+                               "axial": float(np.abs(solution.strain[:, 5]).max())}})
+        dataset = static_dataset(beam, grid, solution, config=as_dict(config))
+        dataset.attrs["config_toml"] = to_toml(config)
+
+        def write_results():
+            files.append(write_netcdf(dataset, out / "equilibrium.nc"))
+            files.append(plot_equilibrium(dataset, out / "equilibrium.png"))
+
+        _write(out, write_results)
+    files.append(_write(out, lambda: _write_json(out / "summary.json", summary)))
+    return summary, files
+
+
 def _warm_up(scenario) -> None:
     """Compile, beside the truth, the programs that follow it: the space march of the
     scenario's grid and the diagnostics of its result, run once on the straight beam at rest
@@ -664,6 +717,10 @@ def run(config: BeamConfig | ScalarConfig, out: str | Path, *, resume: bool = Fa
             and checkpoint.exists()):
         _read_resume(checkpoint, to_toml(config))   # refused at once, before the checks below
     estimate = check_memory(config)
+    if isinstance(config, BeamConfig) and scenario.direction == "static":
+        with OutputFolder(out, disk=estimate["disk"]):
+            summary, files = _run_static(config, scenario, out, log)
+        return RunResult(summary["status"], summary, files)
     if isinstance(config, BeamConfig):
         with np.errstate(all="ignore"):
             check_initial_beam(scenario)

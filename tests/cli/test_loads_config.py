@@ -129,3 +129,41 @@ def test_bad_table_files_exit_2_naming_the_key_the_row_and_the_column(runner, tm
     assert result.exit_code == 2, result.output
     line = result.output.strip()
     assert "loads.point.0.table_file: " in line and reason in line, line
+
+
+def test_a_static_scenario_runs_and_writes_its_equilibrium(runner, tmp_path):
+    """`msvi run static-cantilever` (steel, 80 elements, gravity and FL²/EI = 5 at the tip, 4
+    load steps): exit 0, summary.json with the tip of the library's own solve to 1e-12 m,
+    equilibrium.nc with the four load steps, and its figure."""
+    from msvi.models.beam.scenarios import SCENARIOS
+
+    out = tmp_path / "static"
+    result = runner.invoke(main, ["run", "static-cantilever", "--out", str(out), "--quiet"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["load_factors"] == [0.25, 0.5, 0.75, 1.0]
+    direct = SCENARIOS["static-cantilever"].equilibrium()
+    assert np.abs(np.asarray(summary["tip_position_m"]) - direct.tip).max() <= 1e-12
+    assert summary["largest_newton_residual"] <= 1e-12
+    assert summary["tip_displacement_m"][2] <= -0.3           # a large deflection, downwards
+    with xr.open_dataset(out / "equilibrium.nc") as ds:
+        assert ds.sizes["load_step"] == 4
+        np.testing.assert_array_equal(ds["position"].values[-1], direct.g[:, :3, 3])
+    assert (out / "equilibrium.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("edit, reason", [
+    (lambda d: d["loads"]["point"][0].update(table=RAMP),
+     "loads.point.0: a static solve takes constant loads"),
+    (lambda d: d.update(damping={"mass": 1.0}), "a static equilibrium does not depend on"),
+    (lambda d: d["sides"].update(left="natural"), "a static solve is of a cantilever"),
+    (lambda d: d["initial"].update(velocity=[0.0, 0.0, 0.0, 1.0, 0.0, 0.0]),
+     "from the straight beam at rest"),
+])
+def test_bad_static_configs_exit_2(runner, tmp_path, edit, reason):
+    data = as_dict(builtin_config("static-cantilever"))
+    edit(data)
+    result, out = run(runner, tmp_path, data, "bad")
+    assert result.exit_code == 2, result.output
+    assert reason in result.output and "Traceback" not in result.output, result.output
+    assert not out.exists()

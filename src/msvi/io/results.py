@@ -45,11 +45,13 @@ from .atomic import atomic_write
 __all__ = [
     "BEAM_KIND",
     "SCALAR_KIND",
+    "STATIC_KIND",
     "COMPONENTS",
     "FRAME",
     "TWIST",
     "beam_dataset",
     "scalar_dataset",
+    "static_dataset",
     "dataset_config",
     "dataset_kind",
     "march_direction",
@@ -58,6 +60,7 @@ __all__ = [
 ]
 
 BEAM_KIND = "beam"
+STATIC_KIND = "beam equilibrium"
 SCALAR_KIND = "scalar field"
 COMPONENTS = ("x", "y", "z")
 FRAME = ("d1", "d2", "d3")
@@ -102,11 +105,12 @@ def dataset_config(dataset: xr.Dataset) -> dict | None:
 
 
 def dataset_kind(dataset: xr.Dataset) -> str:
-    """``"beam"`` or ``"scalar field"``: the ``msvi_kind`` attribute."""
+    """``"beam"``, ``"scalar field"`` or ``"beam equilibrium"``: the ``msvi_kind``
+    attribute."""
     kind = dataset.attrs.get("msvi_kind")
-    if kind not in (BEAM_KIND, SCALAR_KIND):
+    if kind not in (BEAM_KIND, SCALAR_KIND, STATIC_KIND):
         raise ValueError(f"not an msvi result dataset: msvi_kind={kind!r} (expected "
-                         f"{BEAM_KIND!r} or {SCALAR_KIND!r})")
+                         f"{BEAM_KIND!r}, {SCALAR_KIND!r} or {STATIC_KIND!r})")
     return kind
 
 
@@ -470,6 +474,47 @@ def read_netcdf(path: str | os.PathLike) -> xr.Dataset:
     with xr.open_dataset(path, engine=ENGINE, decode_times=False,
                          decode_timedelta=False) as ds:
         return ds.load()
+
+
+def static_dataset(beam, grid, solution, config: dict | None = None) -> xr.Dataset:
+    """A static equilibrium (:class:`msvi.models.beam.statics.StaticSolution`) with every load
+    step: ``position`` (load_step, node, component) [m], ``rotation`` (load_step, node,
+    component, frame) [1], ``eta`` (segment, twist) the strains ``η_a = E6 + e_a`` of the
+    equilibrium under the full loads, ``load_factor``, ``newton_iterations`` and
+    ``newton_residual`` (load_step). ``msvi_kind = "beam equilibrium"``."""
+    from ..models.beam.density import E6
+
+    path = np.asarray(solution.path, dtype=np.float64)
+    positions = grid.s0 + grid.ds * np.arange(grid.A + 1)
+    data = {
+        "position": (("load_step", "node", "component"), path[..., :3, 3],
+                     {"units": "m", "long_name": "centroid position r_a at each load step"}),
+        "rotation": (("load_step", "node", "component", "frame"), path[..., :3, :3],
+                     {"units": "1", "long_name": "rotation Λ_a; column k is d_k"}),
+        "eta": (("segment", "twist"), np.asarray(solution.strain) + np.asarray(E6),
+                {**_twist_units("1/m", "1"),
+                 "long_name": "strain η_a of the equilibrium under the full loads"}),
+        "load_factor": (("load_step",), np.asarray(solution.load_factors, float),
+                        {"units": "1", "long_name": "fraction λ of the loads applied"}),
+        "newton_iterations": (("load_step",), np.asarray(solution.iterations, np.int64),
+                              {"units": "1", "long_name": "Newton iterations of the step"}),
+        "newton_residual": (("load_step",), np.asarray(solution.residual, float),
+                            {"units": "1", "long_name": "final relative residual"}),
+    }
+    coords = {
+        "load_step": ("load_step", np.arange(path.shape[0]), {"long_name": "load step"}),
+        "node": ("node", np.arange(grid.A + 1), {"long_name": "node index a"}),
+        "arclength": ("node", positions, {"units": "m", "long_name": "arclength s_a"}),
+        "segment": ("segment", np.arange(grid.A), {"long_name": "segment a, node a to a+1"}),
+        "component": ("component", list(COMPONENTS), {"long_name": "spatial component"}),
+        "frame": ("frame", list(FRAME), {"long_name": "section frame vector d_k = Λ E_k"}),
+        "twist": ("twist", list(TWIST), {"long_name": "se(3) coordinate, angular first"}),
+    }
+    attrs = {"title": "msvi beam static equilibrium", "msvi_kind": STATIC_KIND,
+             "msvi_version": _version(), "quadrature": str(beam.quadrature),
+             "grid_A": int(grid.A), "grid_ds": float(grid.ds), "grid_s0": float(grid.s0),
+             "beam": _beam_json(beam), "config": _config_json(config)}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
 def truth_dataset(truth, description: str = "") -> xr.Dataset:

@@ -29,6 +29,7 @@ from .reconstruction import Measurements, Truth, add_noise, driven_truth, measur
 from .section import CrossSection, Material
 from .seed import XI_0, seed_end_motion
 from .shapes import advance, from_strain
+from .statics import StaticSolution, cantilever_equilibrium
 
 __all__ = ["BeamScenario", "SCENARIOS", "SPECS", "build", "scenario"]
 
@@ -44,8 +45,10 @@ class BeamScenario:
     """A beam, a grid and the data of a march.
 
     ``direction`` is ``"space"`` (data: the slices ``g[:, 0], g[:, 1]``, natural conditions at
-    ``j = 0, N``) or ``"time"`` (data: the levels ``g^0, g^1`` and the two side conditions).
-    ``options``: keyword arguments of the march (``rtol``, ``max_iter``, ``chunk``);
+    ``j = 0, N``), ``"time"`` (data: the levels ``g^0, g^1`` and the two side conditions) or
+    ``"static"`` (the equilibrium of a cantilever: :meth:`equilibrium`). ``options``: keyword
+    arguments of the march (``rtol``, ``max_iter``, ``chunk``, ``forcing``; ``load_steps``
+    of a static solve);
     ``spec``: the specification it was built from (``None`` for one assembled by hand).
     """
 
@@ -83,10 +86,25 @@ class BeamScenario:
             data = add_noise(data, self.grid.ds, retraction=self.beam.retraction, **d.noise)
         return data
 
+    def equilibrium(self) -> StaticSolution:
+        """The static equilibrium of a ``static`` scenario: the cantilever clamped where the
+        initial shape puts its node ``0``, under gravity and the scenario's loads
+        (:func:`~msvi.models.beam.statics.cantilever_equilibrium`, ``load_steps`` and the
+        tolerances of its options)."""
+        if self.direction != "static":
+            raise ValueError(f"scenario {self.name!r} is a {self.direction} march, not static")
+        clamp = self.data(self.grid)[0][0]
+        opts = dict(self.options)
+        return cantilever_equilibrium(self.beam, self.grid.A, self.grid.ds, clamp=clamp,
+                                      loads=opts.pop("forcing", None), **opts)
+
     def run(self, data: tuple | None = None, **options) -> Solution:
         """The march from the scenario's data, or from ``data = (first, second)``; a scenario
         of measurements (``driven-end``, ``measured-end``) starts from
-        :meth:`measurements` (for ``driven-end``, its truth is computed first)."""
+        :meth:`measurements` (for ``driven-end``, its truth is computed first). A static
+        scenario: :meth:`equilibrium`."""
+        if self.direction == "static":
+            return self.equilibrium()
         if data is None and self.driven is not None:
             measured = self.measurements()
             data = (measured.g0, measured.g1)
@@ -319,6 +337,7 @@ def build(spec: dict) -> BeamScenario:
     grid = Grid(**spec["grid"])
     march = dict(spec.get("march", {}))
     direction = march.pop("direction", "time")
+    load_steps = march.pop("load_steps", 1)
     local_solve = march.pop("local_solve", "generic")
     if local_solve not in ("generic", "closed-form"):
         raise ValueError(f"march.local_solve must be 'generic' or 'closed-form', got "
@@ -345,6 +364,10 @@ def build(spec: dict) -> BeamScenario:
         forcing = _loads(spec.get("loads", {}), spec.get("damping", {}))
         if forcing is not None:
             march["forcing"] = forcing
+    if direction == "static":
+        for key in ("chunk",):
+            march.pop(key, None)
+        march["load_steps"] = int(load_steps)
     driven = _driven(spec["initial"], grid) if direction == "space" else None
     return BeamScenario(spec["name"], spec.get("description", ""), beam, grid, direction,
                         _initial(spec["initial"], retraction), sides_t, march, spec, driven)
@@ -377,6 +400,25 @@ def _rubber_spec(name, description, N, A, dt, ds, initial, sides, gravity) -> di
             "march": {"direction": "time", "chunk": 256}, "initial": initial, "sides": sides}
 
 
+#: the steel cantilever of the stiff problems: 0.8 m, 1 cm square, 80 elements, horizontal
+STEEL_EI = 210e9 * 0.01**4 / 12
+
+
+def _static_spec() -> dict:
+    force = -5.0 * STEEL_EI / 0.8**2        # F L²/(E I) = 5: a large deflection
+    return {"name": "static-cantilever",
+            "description": "steel cantilever (0.8 m, 1 cm square, 80 elements) in static "
+                           "equilibrium under gravity and a dead tip force with FL^2/EI = 5, "
+                           "in 4 load steps",
+            "model": "beam", "material": {"preset": "steel"},
+            "section": {"shape": "square", "side": 0.01}, "gravity": [0.0, 0.0, -9.81],
+            "retraction": "cayley", "grid": {"N": 2, "A": 80, "dt": 1.0, "ds": 0.01},
+            "march": {"direction": "static", "load_steps": 4},
+            "initial": {"kind": "shape", "orientation": "horizontal"},
+            "sides": {"left": "clamped", "right": "natural"},
+            "loads": {"point": [{"node": 80, "force": [0.0, 0.0, force]}]}}
+
+
 SPECS: dict[str, dict] = {s["name"]: s for s in [
     _seed_spec("seed-beam", "Sec. 5, end to end: steel, L = 0.8 m, 1 cm square, T = 2 s, "
                "ds = 0.02, dt = 0.04; the end s = 0 driven with the seed's twist xi_0 times "
@@ -405,6 +447,7 @@ SPECS: dict[str, dict] = {s["name"]: s for s in [
                  {"kind": "shape", "strain": [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
                   "velocity": [0.0] * 6, "orientation": "horizontal"},
                  {"left": "clamped", "right": "natural"}, (0.0, 0.0, -9.81)),
+    _static_spec(),
 ]}
 
 SCENARIOS: dict[str, BeamScenario] = {name: build(spec) for name, spec in SPECS.items()}
