@@ -108,7 +108,8 @@ def test_edited_config_file_runs(runner, tmp_path):
     (lambda d: d["grid"].update(N="40"), "grid.N", "valid integer"),
     (lambda d: d["material"].update(nu=0.7), "material.nu", "less than or equal to 0.5"),
     (lambda d: d["section"].update(shape="hexagon"), "section.shape", "must be one of"),
-    (lambda d: d["march"].update(direction="diagonal"), "march.direction", "'time' or 'space'"),
+    (lambda d: d["march"].update(direction="diagonal"), "march.direction",
+     "'time', 'space' or 'static'"),
     (lambda d: d.update(gravity=[0.0, -9.81]), "gravity", "at least 3"),
 ])
 def test_bad_config_exits_2_naming_the_key_before_any_computation(runner, tmp_path, edit, key,

@@ -1,0 +1,333 @@
+"""Stiff rods: msvi's implicit time-midpoint beam march against PyElastica 1.0.0, side by side
+in one run, one CPU core: the wall time each code needs to reach a tip error of 1% and of 0.1%
+of the largest tip deflection, each against its own converged reference, and the difference
+of the two codes' converged answers.
+
+    python benchmarks/pyelastica_stiff.py [--problems steel small-rod suture]
+        [--elements 40] [--repeat 2] [--pyelastica-budget 600] [--no-pin] [--core C]
+
+PyElastica is not a dependency of msvi: run it from an environment that has both (see
+``benchmarks/pyelastica_cantilever.py``); without ``elastica`` importable the msvi half runs.
+
+The problems (horizontal cantilevers along ``-y``, clamped at ``s = 0``, released straight
+from rest under gravity ``9.81 m/s²`` along ``-z``, no damping; circular sections, because
+PyElastica's rods are built from a radius: the "1 cm square" steel beam is the 1 cm
+diameter circle here):
+
+* ``steel``: ``L = 0.8 m``, radius 5 mm, ``E = 210 GPa``, ``ν = 0.3``, ``ρ = 7850 kg/m³``,
+  ``T = 2 s`` (22 periods of the first bending mode);
+* ``small-rod`` (PyElastica's issue #310): ``L = 3 mm``, radius 0.3 mm, ``E = 14 MPa``,
+  ``G = E/3``, ``ρ = 2300 kg/m³``, ``T`` ten periods of the first bending mode;
+* ``suture`` (a suture-like thread): ``L = 10 cm``, radius 0.2 mm, ``E = 750 MPa``,
+  ``G = E/3``, ``ρ = 1300 kg/m³``, ``T = 2 s``.
+
+Both codes get the same ``A``, ``I``, ``2I``, ``EA``, ``EI``, ``G 2I`` and ``k G A`` with
+PyElastica's shear factor ``k = 27/28``.
+
+What is done, for each problem:
+
+1. msvi (time-midpoint cells, the globalized banded level solve): the steps ``Δt = T/n`` for
+   ``n = 250, 500, 1000, ...`` and a reference at twice the finest; the error of each is the
+   largest distance of its tip trajectory from the reference's (linear interpolation at 2001
+   times in ``[0, T]``) over the largest tip deflection; the cost of the largest step reaching
+   each tolerance is its wall time after a first, compiling run (best of ``--repeat``).
+2. PyElastica (``CosseratRod`` + ``PositionVerlet``): its largest stable step by bisection on
+   ``n`` (stable: finite, the tip within 1.5 L of the clamp, the energy within 5% of
+   ``m g L``), its error there against its own run at a quarter of that step (an explicit
+   scheme far below its accuracy limit: the stability bound decides its step), and the wall
+   time of the stable run. A problem whose stable run would take more than
+   ``--pyelastica-budget`` seconds (from the cost per step measured on a short run) is not run:
+   the estimated time is printed instead, marked as such.
+3. The difference of the two references' tip trajectories, over the largest deflection.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false"
+                           " intra_op_parallelism_threads=1").strip()
+for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+             "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse
+import dataclasses
+import math
+import time
+import warnings
+
+import numpy as np
+
+from msvi import Grid, NewtonError
+from msvi.lie import lie_time_stepping
+from msvi.models.beam import Beam, CrossSection, Material, advance, straight
+
+try:
+    import elastica as ea
+except ImportError:  # pragma: no cover - depends on the environment
+    ea = None
+
+GRAVITY = 9.81
+K_SHEAR = 27.0 / 28.0          # PyElastica 1.0.0's alpha_c
+HORIZONTAL = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1.0]])
+TOLERANCES = (1e-2, 1e-3)
+
+
+@dataclasses.dataclass(frozen=True)
+class Rod:
+    name: str
+    L: float
+    radius: float
+    material: Material
+    periods: float | None = None     # T as a number of first bending periods, else 2 s
+
+    @property
+    def section(self) -> CrossSection:
+        circle = CrossSection.circle(self.radius, nu=self.material.nu)
+        return dataclasses.replace(circle, k1=K_SHEAR, k2=K_SHEAR)
+
+    @property
+    def omega1(self) -> float:
+        """The first bending frequency of the Euler–Bernoulli cantilever [rad/s]."""
+        s, m = self.section, self.material
+        return 1.875104**2 * math.sqrt(m.E * s.I1 / (m.rho * s.A * self.L**4))
+
+    @property
+    def T(self) -> float:
+        return 2.0 if self.periods is None else self.periods * 2 * math.pi / self.omega1
+
+    @property
+    def energy_scale(self) -> float:
+        return self.material.rho * self.section.A * self.L * GRAVITY * self.L
+
+
+def _g_from_e(E, rho, name):
+    return Material(E=E, G=E / 3, rho=rho, name=name)
+
+
+RODS = {
+    "steel": Rod("steel", 0.8, 0.005, Material(E=210e9, nu=0.3, rho=7850.0, name="steel")),
+    "small-rod": Rod("small-rod", 3e-3, 3e-4, _g_from_e(14e6, 2300.0, "issue-310"), periods=10),
+    "suture": Rod("suture", 0.1, 2e-4, _g_from_e(750e6, 1300.0, "suture")),
+}
+
+
+def compare(ta, a, tb, b, T, samples=2001):
+    t = np.linspace(0.0, T, samples)
+    pa = np.stack([np.interp(t, ta, a[:, k]) for k in range(3)], axis=-1)
+    pb = np.stack([np.interp(t, tb, b[:, k]) for k in range(3)], axis=-1)
+    return float(np.linalg.norm(pa - pb, axis=-1).max())
+
+
+def deflection(tip):
+    return float(np.linalg.norm(tip - tip[0], axis=-1).max())
+
+
+# -- msvi ---------------------------------------------------------------------------------
+
+def msvi_march(rod: Rod, A: int, n: int):
+    """The first two levels (the consistent start of benchmarks/pyelastica_cantilever.py) and
+    the march from them, a function returning ``(times, tip)``."""
+    beam = Beam(rod.material, rod.section, gravity=(0.0, 0.0, -GRAVITY),
+                quadrature="time-midpoint")
+    grid = Grid(N=n, A=A, dt=rod.T / n, ds=rod.L / A)
+    g0 = np.einsum("ij,ajk->aik", HORIZONTAL, straight(grid))
+    twist = np.zeros((A + 1, 6))
+    twist[1:, 3:] = 0.5 * grid.dt * np.einsum("aji,j->ai", g0[1:, :3, :3],
+                                              np.array([0.0, 0.0, -GRAVITY]))
+    g1 = advance(g0, twist, grid.dt)
+
+    def run():
+        sol = lie_time_stepping(beam.lagrangian, grid, g0, g1, left=g0[0], right="natural")
+        return grid.times, np.asarray(sol.phi[:, -1, :3, 3])
+
+    return run
+
+
+def timed(run, repeat):
+    out = run()                                  # compiles
+    best = math.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        out = run()
+        best = min(best, time.perf_counter() - start)
+    return out, best
+
+
+def msvi_study(rod: Rod, A: int, repeat: int, steps=(250, 500, 1000, 2000, 4000, 8000)):
+    print(f"  msvi time-midpoint, {A} elements:", flush=True)
+    runs = {}
+    for n in steps:
+        try:
+            (t, tip), wall = timed(msvi_march(rod, A, n), repeat)
+        except NewtonError as err:
+            print(f"    dt = {rod.T / n:.3e} ({n} steps): {str(err)[:90]}", flush=True)
+            continue
+        runs[n] = (t, tip, wall)
+        print(f"    dt = {rod.T / n:.3e} ({n} steps): {wall:.3f} s", flush=True)
+    ref_n = 2 * max(steps)
+    (t_ref, tip_ref), _ = timed(msvi_march(rod, A, ref_n), 0)
+    amp = deflection(tip_ref)
+    errors = {n: compare(t, tip, t_ref, tip_ref, rod.T) / amp for n, (t, tip, _) in runs.items()}
+    for n in runs:
+        print(f"    error at dt = {rod.T / n:.3e}: {errors[n]:.3e} of the deflection "
+              f"{amp:.3e} m", flush=True)
+    cost = {}
+    for tol in TOLERANCES:
+        ok = [n for n in runs if errors[n] <= tol]
+        cost[tol] = (min(ok), runs[min(ok)][2]) if ok else None
+    return (t_ref, tip_ref), cost
+
+
+# -- PyElastica ---------------------------------------------------------------------------
+
+if ea is not None:
+    class _Simulator(ea.BaseSystemCollection, ea.Constraints, ea.Forcing):
+        pass
+
+
+def pyelastica_system(rod: Rod, A: int):
+    sim = _Simulator()
+    m = rod.material
+    r = ea.CosseratRod.straight_rod(A, np.zeros(3), np.array([0.0, -1.0, 0.0]),
+                                    np.array([1.0, 0.0, 0.0]), rod.L, rod.radius, m.rho,
+                                    youngs_modulus=m.E, shear_modulus=m.G)
+    sim.append(r)
+    sim.constrain(r).using(ea.OneEndFixedBC, constrained_position_idx=(0,),
+                           constrained_director_idx=(0,))
+    sim.add_forcing_to(r).using(ea.GravityForces, acc_gravity=np.array([0.0, 0.0, -GRAVITY]))
+    sim.finalize()
+    return sim, r
+
+
+def pyelastica_energy(r) -> float:
+    potential = -float(np.sum(r.mass * (np.array([0.0, 0.0, -GRAVITY]) @ r.position_collection)))
+    return float(r.compute_translational_energy() + r.compute_rotational_energy()
+                 + r.compute_bending_energy() + r.compute_shear_energy()) + potential
+
+
+def pyelastica_run(rod: Rod, A: int, n: int, record: int = 2000, check_every: int = 200):
+    """``(times, tip, wall, why)``: ``n`` steps over ``T``, the tip kept at about ``record``
+    times, the stability checked every ``check_every`` steps (inside the timed loop: a small
+    part of it)."""
+    sim, r = pyelastica_system(rod, A)
+    stepper = ea.PositionVerlet()
+    dt, t = np.float64(rod.T / n), np.float64(0.0)
+    every = max(1, n // record)
+    times, tips = [0.0], [r.position_collection[:, -1].copy()]
+    base, e0 = r.position_collection[:, 0].copy(), pyelastica_energy(r)
+    start = time.perf_counter()
+    for i in range(1, n + 1):
+        t = stepper.step(sim, t, dt)
+        if i % every == 0 or i == n:
+            times.append(float(t))
+            tips.append(r.position_collection[:, -1].copy())
+        if i % check_every == 0 or i == n:
+            if not np.all(np.isfinite(r.position_collection)):
+                return None, None, None, f"not finite at t = {float(t):.3g} s"
+            if np.linalg.norm(r.position_collection[:, -1] - base) > 1.5 * rod.L:
+                return None, None, None, f"tip beyond 1.5 L at t = {float(t):.3g} s"
+            if not abs(pyelastica_energy(r) - e0) <= 0.05 * rod.energy_scale:
+                return None, None, None, f"energy off by more than 5% m g L at t = {float(t):.3g} s"
+    wall = time.perf_counter() - start
+    return np.asarray(times), np.asarray(tips), wall, None
+
+
+def pyelastica_study(rod: Rod, A: int, budget: float):
+    print(f"  PyElastica 1.0.0, {A} elements:", flush=True)
+    probe = 2000
+    _, _, wall, why = pyelastica_run(rod, A, probe)
+    per_step = wall / probe if wall else math.nan
+    ds = rod.L / A
+    c = math.sqrt(rod.material.E / rod.material.rho)
+    omega_c = math.sqrt(K_SHEAR * rod.material.G * rod.section.A
+                        / (rod.material.rho * rod.section.I1))
+    guess = min(ds / c, 2.0 / omega_c)
+    n_guess = max(100, int(rod.T / guess))
+    print(f"    cost per step {per_step * 1e6:.1f} us; the explicit bounds dt <= ds/c = "
+          f"{ds / c:.2e} s and 2/omega_c = {2 / omega_c:.2e} s: about {n_guess} steps",
+          flush=True)
+    if n_guess * per_step > budget / 8:
+        print(f"    not run: about {n_guess} steps, an estimated {n_guess * per_step:.0f} s per "
+              f"run (budget {budget:g} s for the search and its runs)", flush=True)
+        return None, {tol: ("estimated", n_guess, n_guess * per_step) for tol in TOLERANCES}
+    stable, unstable = None, None
+    n = max(100, n_guess // 4)
+    while stable is None:
+        *_, why = pyelastica_run(rod, A, n)
+        print(f"    dt = {rod.T / n:.3e} ({n} steps): {why or 'stable'}", flush=True)
+        if why is None:
+            stable = n
+        else:
+            unstable, n = n, 2 * n
+    while unstable is not None and stable - unstable > max(1, stable // 50):
+        mid = (stable + unstable) // 2
+        *_, why = pyelastica_run(rod, A, mid)
+        print(f"    dt = {rod.T / mid:.3e} ({mid} steps): {why or 'stable'}", flush=True)
+        if why is None:
+            stable = mid
+        else:
+            unstable = mid
+    t, tip, wall, _ = pyelastica_run(rod, A, stable)
+    t_ref, tip_ref, _, why = pyelastica_run(rod, A, 4 * stable)
+    err = compare(t, tip, t_ref, tip_ref, rod.T) / deflection(tip_ref)
+    print(f"    largest stable dt = {rod.T / stable:.3e} ({stable} steps): {wall:.2f} s, error "
+          f"{err:.2e} of the deflection against dt/4", flush=True)
+    cost = {tol: (stable, wall) if err <= tol else None for tol in TOLERANCES}
+    return (t_ref, tip_ref), cost
+
+
+# -- main ---------------------------------------------------------------------------------
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--problems", nargs="+", default=list(RODS), choices=list(RODS))
+    parser.add_argument("--elements", type=int, default=40)
+    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--pyelastica-budget", type=float, default=600.0)
+    parser.add_argument("--no-pin", action="store_true")
+    parser.add_argument("--core", type=int, default=None)
+    args = parser.parse_args()
+    if not args.no_pin and hasattr(os, "sched_setaffinity"):
+        core = args.core if args.core is not None else sorted(os.sched_getaffinity(0))[-1]
+        os.sched_setaffinity(0, {core})
+    warnings.filterwarnings("ignore")
+    rows = []
+    for name in args.problems:
+        rod = RODS[name]
+        print(f"{name}: L = {rod.L:g} m, radius {rod.radius:g} m, E = {rod.material.E:.3g} Pa, "
+              f"G = {rod.material.G:.3g} Pa, rho = {rod.material.rho:g}, T = {rod.T:.4g} s, "
+              f"omega_1 = {rod.omega1:.4g} rad/s", flush=True)
+        ms_ref, ms_cost = msvi_study(rod, args.elements, args.repeat)
+        pe_ref, pe_cost = (pyelastica_study(rod, args.elements, args.pyelastica_budget)
+                           if ea is not None else (None, None))
+        between = None
+        if pe_ref is not None:
+            between = compare(*ms_ref, *pe_ref, rod.T) / deflection(ms_ref[1])
+            print(f"  msvi reference - PyElastica reference: {between:.3e} of the deflection",
+                  flush=True)
+        rows.append((name, ms_cost, pe_cost, between))
+    print("\nwall seconds to reach a tip error (of the largest deflection, against each code's "
+          "own reference):")
+    print(f"{'problem':10s} {'tolerance':>9s} {'msvi':>22s} {'PyElastica':>30s} {'ratio':>8s}")
+    for name, ms_cost, pe_cost, between in rows:
+        for tol in TOLERANCES:
+            m = ms_cost.get(tol)
+            p = None if pe_cost is None else pe_cost.get(tol)
+            ms_text = f"{m[1]:.3f} s ({m[0]} steps)" if m else "not reached"
+            if p is None:
+                pe_text, ratio = "-", "-"
+            elif p[0] == "estimated":
+                pe_text, ratio = f"~{p[2]:.0f} s est. ({p[1]} steps)", (
+                    f"~{p[2] / m[1]:.0f}" if m else "-")
+            else:
+                pe_text, ratio = f"{p[1]:.3f} s ({p[0]} steps)", (f"{p[1] / m[1]:.1f}" if m
+                                                                  else "-")
+            print(f"{name:10s} {tol:9.0e} {ms_text:>22s} {pe_text:>30s} {ratio:>8s}")
+        if between is not None:
+            print(f"{name:10s} the two references differ by {between:.3e} of the deflection")
+
+
+if __name__ == "__main__":
+    main()
