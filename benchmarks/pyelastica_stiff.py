@@ -38,7 +38,10 @@ What is done, for each problem:
    time of the stable run. A problem whose stable run would take more than
    ``--pyelastica-budget`` seconds (from the cost per step measured on a short run) is not run:
    the estimated time is printed instead, marked as such.
-3. The difference of the two references' tip trajectories, over the largest deflection.
+3. The difference of the two references: their tip trajectories (over the largest
+   deflection; over many periods this is mostly the phase that a small difference of the two
+   space discretizations' frequencies accumulates), the mean tip drop and the period of the
+   tip's oscillation.
 """
 
 from __future__ import annotations
@@ -124,6 +127,17 @@ def deflection(tip):
     return float(np.linalg.norm(tip - tip[0], axis=-1).max())
 
 
+def mean_and_period(t, tip):
+    """The tip's mean vertical displacement over the run [m] and the period of its
+    oscillation about that mean [s] (from its upward crossings)."""
+    z = tip[:, 2] - tip[0, 2]
+    mean = float(np.trapezoid(z, t) / (t[-1] - t[0]))
+    up = np.flatnonzero((z[:-1] < mean) & (z[1:] >= mean))
+    cross = t[up] + (mean - z[up]) / (z[up + 1] - z[up]) * (t[up + 1] - t[up])
+    period = float((cross[-1] - cross[0]) / (len(cross) - 1)) if len(cross) > 1 else math.nan
+    return mean, period
+
+
 # -- msvi ---------------------------------------------------------------------------------
 
 def msvi_march(rod: Rod, A: int, n: int):
@@ -155,7 +169,8 @@ def timed(run, repeat):
     return out, best
 
 
-def msvi_study(rod: Rod, A: int, repeat: int, steps=(250, 500, 1000, 2000, 4000, 8000)):
+def msvi_study(rod: Rod, A: int, repeat: int,
+               steps=(250, 500, 1000, 2000, 4000, 8000, 16000, 32000)):
     print(f"  msvi time-midpoint, {A} elements:", flush=True)
     runs = {}
     for n in steps:
@@ -234,17 +249,26 @@ def pyelastica_run(rod: Rod, A: int, n: int, record: int = 2000, check_every: in
     return np.asarray(times), np.asarray(tips), wall, None
 
 
+def pyelastica_cost_per_step(rod: Rod, A: int, dt: float, steps: int = 500) -> float:
+    """Wall seconds per step of ``steps`` steps of ``dt`` (no checks, nothing recorded)."""
+    sim, _ = pyelastica_system(rod, A)
+    stepper = ea.PositionVerlet()
+    t, h = np.float64(0.0), np.float64(dt)
+    start = time.perf_counter()
+    for _ in range(steps):
+        t = stepper.step(sim, t, h)
+    return (time.perf_counter() - start) / steps
+
+
 def pyelastica_study(rod: Rod, A: int, budget: float):
     print(f"  PyElastica 1.0.0, {A} elements:", flush=True)
-    probe = 2000
-    _, _, wall, why = pyelastica_run(rod, A, probe)
-    per_step = wall / probe if wall else math.nan
     ds = rod.L / A
     c = math.sqrt(rod.material.E / rod.material.rho)
     omega_c = math.sqrt(K_SHEAR * rod.material.G * rod.section.A
                         / (rod.material.rho * rod.section.I1))
     guess = min(ds / c, 2.0 / omega_c)
     n_guess = max(100, int(rod.T / guess))
+    per_step = pyelastica_cost_per_step(rod, A, 0.5 * guess)
     print(f"    cost per step {per_step * 1e6:.1f} us; the explicit bounds dt <= ds/c = "
           f"{ds / c:.2e} s and 2/omega_c = {2 / omega_c:.2e} s: about {n_guess} steps",
           flush=True)
@@ -303,10 +327,15 @@ def main() -> None:
         pe_ref, pe_cost = (pyelastica_study(rod, args.elements, args.pyelastica_budget)
                            if ea is not None else (None, None))
         between = None
+        mm, mp = mean_and_period(*ms_ref)
+        print(f"  msvi reference: mean tip drop {-mm:.4e} m, period {mp:.5e} s", flush=True)
         if pe_ref is not None:
             between = compare(*ms_ref, *pe_ref, rod.T) / deflection(ms_ref[1])
-            print(f"  msvi reference - PyElastica reference: {between:.3e} of the deflection",
-                  flush=True)
+            pm, pp = mean_and_period(*pe_ref)
+            print(f"  PyElastica reference: mean tip drop {-pm:.4e} m, period {pp:.5e} s; "
+                  f"msvi/PyElastica - 1: mean {mm / pm - 1:+.3e}, period {mp / pp - 1:+.3e}; "
+                  f"trajectories {between:.3e} of the deflection apart (mostly the phase of "
+                  f"the period difference over the run)", flush=True)
         rows.append((name, ms_cost, pe_cost, between))
     print("\nwall seconds to reach a tip error (of the largest deflection, against each code's "
           "own reference):")

@@ -226,3 +226,32 @@ def test_bad_loads_are_refused_by_name():
     with pytest.raises(ValueError, match="forcing must be a msvi.lie.forcing.Forcing"):
         lie_time_stepping(beam.lagrangian, Grid(N=4, A=A, dt=1e-4, ds=0.02), g0, g0,
                           forcing="tip")
+
+
+def test_gradient_with_respect_to_a_load_and_a_damping_coefficient():
+    """Loads and damping are data of the compiled march: the derivative of the final tip
+    height of a damped cantilever under a tip force, through msvi.flows.time_flow (the
+    closed-form triangle step, its end solve differentiated implicitly), with respect to the
+    force and to the mass damping α, agrees with central differences to 1e-6."""
+    from msvi.flows import time_flow
+
+    A, N, ds, dt = 4, 30, 0.025, 1e-4
+    grid = Grid(N=N, A=A, dt=dt, ds=ds)
+    beam = Beam(RUBBER, SECTION)
+    g0 = jnp.asarray(straight(A, ds))
+
+    def tip(p):
+        loads = BeamLoads(point=(PointLoad(A, force=jnp.stack([0.0, p[0], 0.0])),),
+                          damping=Damping(mass=p[1]))
+        out = time_flow(beam.lagrangian, grid, g0, g0, left=CLAMP, closed_form=True,
+                        forcing=loads, rtol=1e-14)
+        return out.field[-1, -1, 1, 3]
+
+    p = jnp.array([0.02, 5.0])
+    grad = np.asarray(jax.jit(jax.grad(tip))(p))
+    for k, h in enumerate((1e-4, 1e-3)):
+        e = np.zeros(2)
+        e[k] = h
+        fd = (float(tip(p + e)) - float(tip(p - e))) / (2 * h)
+        assert abs(grad[k] - fd) <= 1e-6 * abs(fd), (k, grad[k], fd)
+    assert abs(grad[0]) > 0 and grad[1] != 0
