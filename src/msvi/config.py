@@ -188,7 +188,7 @@ class SeedEndMotion(_Table):
 class ShapeInitial(_Table):
     """A beam of constant ``strain`` (Ω1..3 [1/m], Γ1..3 [1]) given the uniform body
     velocity ``velocity`` (ω1..3 [1/s], v1..3 [m/s]); ``orientation`` ``vertical`` (along
-    +z) or ``horizontal`` (along +y)."""
+    +z) or ``horizontal`` (along -y)."""
 
     kind: Literal["shape"]
     strain: Twist = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]

@@ -33,7 +33,7 @@ from .statics import StaticSolution, cantilever_equilibrium
 
 __all__ = ["BeamScenario", "SCENARIOS", "SPECS", "build", "scenario"]
 
-#: The rotation taking the straight beam along ``z`` to a horizontal one along ``+y``.
+#: The rotation taking the straight beam along ``z`` to a horizontal one along ``-y``.
 HORIZONTAL = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1.0]])
 MATERIALS = {"steel": Material.steel, "aluminium": Material.aluminium,
              "rubber": Material.rubber, "polyethylene": Material.polyethylene}
