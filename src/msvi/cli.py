@@ -258,13 +258,17 @@ def show(folder: Path) -> None:
 @main.command()
 @click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
 def plot(folder: Path) -> None:
-    """Redraw the figures of a run in FOLDER from its solution.nc alone."""
+    """Redraw the figures of a run in FOLDER from its solution.nc alone (a static run's
+    equilibrium.png from its equilibrium.nc)."""
     from .io.results import read_netcdf
-    from .plots import plot_all
+    from .plots import plot_all, plot_equilibrium
 
     import os
 
     path = _results_folder(folder) / "solution.nc"
+    static = path.with_name("equilibrium.nc")
+    if not path.exists() and static.is_file():
+        path, plot_all = static, lambda ds, out: [plot_equilibrium(ds, out / "equilibrium.png")]
     if not path.exists():
         _fail(f"{path} does not exist (the run stopped before any result)", 2)
     if not path.is_file():
@@ -275,7 +279,8 @@ def plot(folder: Path) -> None:
         _fail(f"{path} is unreadable: {type(exc).__name__}: {exc}", 2)
     kind = dataset.attrs.get("msvi_kind")
     needed = {"beam": ("position", "rotation", "E_L", "E_N", "J_L", "J_N"),
-              "scalar field": ("phi",)}.get(kind)
+              "scalar field": ("phi",),
+              "beam equilibrium": ("position", "load_factor")}.get(kind)
     if needed is None:
         _fail(f"{path} is not an msvi solution (attribute msvi_kind = {kind!r})", 2)
     missing = [v for v in needed if v not in dataset.variables]

@@ -134,7 +134,7 @@ def test_bad_table_files_exit_2_naming_the_key_the_row_and_the_column(runner, tm
 def test_a_static_scenario_runs_and_writes_its_equilibrium(runner, tmp_path):
     """`msvi run static-cantilever` (steel, 80 elements, gravity and FL²/EI = 5 at the tip, 4
     load steps): exit 0, summary.json with the tip of the library's own solve to 1e-12 m,
-    equilibrium.nc with the four load steps, and its figure."""
+    equilibrium.nc with the four load steps, and its figure, which `msvi plot` redraws."""
     from msvi.models.beam.scenarios import SCENARIOS
 
     out = tmp_path / "static"
@@ -149,6 +149,10 @@ def test_a_static_scenario_runs_and_writes_its_equilibrium(runner, tmp_path):
     with xr.open_dataset(out / "equilibrium.nc") as ds:
         assert ds.sizes["load_step"] == 4
         np.testing.assert_array_equal(ds["position"].values[-1], direct.g[:, :3, 3])
+    assert (out / "equilibrium.png").stat().st_size > 10_000
+    (out / "equilibrium.png").unlink()
+    redrawn = runner.invoke(main, ["plot", str(out)])
+    assert redrawn.exit_code == 0, redrawn.output
     assert (out / "equilibrium.png").stat().st_size > 10_000
 
 
