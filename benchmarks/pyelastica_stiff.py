@@ -97,6 +97,14 @@ class Rod:
         return 1.875104**2 * math.sqrt(m.E * s.I1 / (m.rho * s.A * self.L**4))
 
     @property
+    def timoshenko_drop(self) -> float:
+        """The static tip deflection under gravity, ``qL⁴/(8EI) + qL²/(2kGA)`` [m]: the
+        mean about which a cantilever released from rest oscillates."""
+        s, m = self.section, self.material
+        q = m.rho * s.A * GRAVITY
+        return q * self.L**4 / (8 * m.E * s.I1) + q * self.L**2 / (2 * K_SHEAR * m.G * s.A)
+
+    @property
     def T(self) -> float:
         return 2.0 if self.periods is None else self.periods * 2 * math.pi / self.omega1
 
@@ -182,7 +190,12 @@ def msvi_study(rod: Rod, A: int, repeat: int,
         runs[n] = (t, tip, wall)
         print(f"    dt = {rod.T / n:.3e} ({n} steps): {wall:.3f} s", flush=True)
     ref_n = 2 * max(steps)
-    (t_ref, tip_ref), _ = timed(msvi_march(rod, A, ref_n), 0)
+    try:
+        (t_ref, tip_ref), _ = timed(msvi_march(rod, A, ref_n), 0)
+    except NewtonError as err:
+        print(f"    reference dt = {rod.T / ref_n:.3e}: {str(err)[:90]}: no converged "
+              f"reference", flush=True)
+        return None, {tol: None for tol in TOLERANCES}
     amp = deflection(tip_ref)
     errors = {n: compare(t, tip, t_ref, tip_ref, rod.T) / amp for n, (t, tip, _) in runs.items()}
     for n in runs:
@@ -249,15 +262,19 @@ def pyelastica_run(rod: Rod, A: int, n: int, record: int = 2000, check_every: in
     return np.asarray(times), np.asarray(tips), wall, None
 
 
-def pyelastica_cost_per_step(rod: Rod, A: int, dt: float, steps: int = 500) -> float:
-    """Wall seconds per step of ``steps`` steps of ``dt`` (no checks, nothing recorded)."""
-    sim, _ = pyelastica_system(rod, A)
-    stepper = ea.PositionVerlet()
-    t, h = np.float64(0.0), np.float64(dt)
-    start = time.perf_counter()
-    for _ in range(steps):
-        t = stepper.step(sim, t, h)
-    return (time.perf_counter() - start) / steps
+def pyelastica_cost_per_step(rod: Rod, A: int, dt: float, steps: int = 2000) -> float:
+    """Wall seconds per step of ``steps`` steps of ``dt`` (no checks, nothing recorded),
+    measured on a second system after a first has compiled PyElastica's kernels."""
+    best = math.inf
+    for _ in range(2):
+        sim, _ = pyelastica_system(rod, A)
+        stepper = ea.PositionVerlet()
+        t, h = np.float64(0.0), np.float64(dt)
+        start = time.perf_counter()
+        for _ in range(steps):
+            t = stepper.step(sim, t, h)
+        best = min(best, (time.perf_counter() - start) / steps)
+    return best
 
 
 def pyelastica_study(rod: Rod, A: int, budget: float):
@@ -327,9 +344,17 @@ def main() -> None:
         pe_ref, pe_cost = (pyelastica_study(rod, args.elements, args.pyelastica_budget)
                            if ea is not None else (None, None))
         between = None
-        mm, mp = mean_and_period(*ms_ref)
-        print(f"  msvi reference: mean tip drop {-mm:.4e} m, period {mp:.5e} s", flush=True)
-        if pe_ref is not None:
+        print(f"  continuum: static tip drop qL^4/(8EI) + qL^2/(2kGA) = "
+              f"{rod.timoshenko_drop:.4e} m, Euler-Bernoulli period 2 pi/omega_1 = "
+              f"{2 * math.pi / rod.omega1:.5e} s", flush=True)
+        if ms_ref is not None:
+            mm, mp = mean_and_period(*ms_ref)
+            print(f"  msvi reference: mean tip drop {-mm:.4e} m, period {mp:.5e} s", flush=True)
+        if pe_ref is not None and ms_ref is None:
+            pm, pp = mean_and_period(*pe_ref)
+            print(f"  PyElastica reference: mean tip drop {-pm:.4e} m, period {pp:.5e} s",
+                  flush=True)
+        elif pe_ref is not None:
             between = compare(*ms_ref, *pe_ref, rod.T) / deflection(ms_ref[1])
             pm, pp = mean_and_period(*pe_ref)
             print(f"  PyElastica reference: mean tip drop {-pm:.4e} m, period {pp:.5e} s; "
