@@ -1,10 +1,11 @@
-r"""Static equilibrium of a cantilever: the discrete beam (5.1) at rest under end loads and
-gravity, by Newton's method in the strains with load continuation.
+r"""Static equilibrium of a cantilever: the discrete beam (5.1) at rest under gravity and
+loads, by Newton's method in the strains with load continuation.
 
 At rest the kinetic energy vanishes and every cell of a level sees the same strains, so the
-static problem of the discrete beam is the same for the triangle and the rectangle cells:
-the configuration ``g_0, ..., g_A`` of one level is a stationary point of the discrete
-potential energy (the negative of the density (5.1) at ``ξ = 0``, summed over the level)
+static problem of the discrete beam differs between the cells only in the weights of its
+potential: the configuration ``g_0, ..., g_A`` of one level is a stationary point of the
+discrete potential energy (the negative of the density (5.1) at ``ξ = 0``, summed over the
+level)
 
     V = Σ_{a<A} Δs Φ(η_a) + Σ_a w_a Δs Π(g_a) - <F, r_A>,
     η_a = τ^{-1}(g_a^{-1} g_{a+1})/Δs,   Φ(η) = ½ <C(η - E6), η - E6>,
