@@ -259,12 +259,11 @@ def _forced_figures(beam, solution, forcing, sides) -> dict:
     with both ``sides`` natural (no reaction of a held end) also the balance of ``J_L`` with
     the impulse of the forces (msvi.lie.forcing), relative to the magnitudes of its
     terms."""
-    import jax
     import jax.numpy as jnp
 
-    from .lie.forcing import space_weights, spatial_impulse
+    from .lie.forcing import level_forces, spatial_impulse
     from .models.beam import energy_and_scale, momentum_maps
-    from .models.beam.loads import work
+    from .models.beam.loads import cell, work
 
     grid, g = solution.grid, solution.phi
     lag = beam.lagrangian
@@ -277,13 +276,8 @@ def _forced_figures(beam, solution, forcing, sides) -> dict:
     free = all(side == "natural" for side in sides)
     if lag.invariant and free and grid.N > 2:
         JL, _, scale, _ = momentum_maps(beam, grid, g, xi=solution.info.get("xi"))
-        weights = space_weights("triangle" if beam.quadrature == "triangle" else "rectangle",
-                                grid.A)
-        gj = jnp.asarray(g)
-        f = jax.vmap(lambda a, b, j: forcing.nodal(lag, grid, a, b, grid.t0 + j * grid.dt,
-                                                   weights))(gj[:-2], gj[1:-1],
-                                                             jnp.arange(1, grid.N))
-        impulse = np.asarray(spatial_impulse(lag, grid, gj[1:-1], f))
+        f = level_forces(forcing, lag, grid, g, cell(lag))
+        impulse = np.asarray(spatial_impulse(lag, grid, jnp.asarray(g)[1:-1], f))
         out["momentum_balance_residual"] = float(np.abs(np.diff(JL, axis=0) - impulse).max()
                                                  / np.abs(scale).max())
     return out

@@ -11,7 +11,7 @@ import pytest
 
 from msvi import Grid
 from msvi.lie import lie_time_stepping
-from msvi.lie.forcing import space_weights, spatial_impulse
+from msvi.lie.forcing import level_forces, spatial_impulse
 from msvi.models.beam import Beam, CrossSection, Material
 from msvi.models.beam.damped_modes import damped_modes
 from msvi.models.beam.diagnostics import momentum_maps, time_energy
@@ -79,10 +79,8 @@ def test_forced_momentum_balance(quadrature, closed_form):
                             forcing=EVERYTHING)
     g = jnp.asarray(sol.phi)
     JL, _, scale, _ = momentum_maps(beam, grid, g, xi=sol.info["xi"])
-    weights = space_weights("triangle" if quadrature == "triangle" else "rectangle", A)
-    f = jax.vmap(lambda gp, gc, j: EVERYTHING.nodal(beam.lagrangian, grid, gp, gc, j * dt,
-                                                    weights))(g[:-2], g[1:-1],
-                                                              jnp.arange(1, N))
+    f = level_forces(EVERYTHING, beam.lagrangian, grid, g,
+                     "triangle" if quadrature == "triangle" else "rectangle")
     impulse = np.asarray(spatial_impulse(beam.lagrangian, grid, g[1:-1], f))
     change = np.diff(JL, axis=0)
     assert np.abs(change - impulse).max() <= 1e-11 * np.abs(scale).max()

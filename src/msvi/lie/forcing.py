@@ -37,7 +37,8 @@ import abc
 import jax
 import jax.numpy as jnp
 
-__all__ = ["Forcing", "space_weights", "spatial_impulse", "viscous_stress_forces"]
+__all__ = ["Forcing", "level_forces", "space_weights", "spatial_impulse",
+           "viscous_stress_forces"]
 
 
 class Forcing(abc.ABC):
@@ -74,19 +75,36 @@ def space_weights(cell: str, A: int) -> jax.Array:
     raise ValueError(f"cell must be 'triangle' or 'rectangle', got {cell!r}")
 
 
-def viscous_stress_forces(lagrangian, ds, g, sigma) -> jax.Array:
+def viscous_stress_forces(lagrangian, ds, eta, sigma) -> jax.Array:
     """The nodal forces ``(A+1, dim)`` of a stress ``σ_a`` ``(A, dim)`` per segment that no
-    potential accounts for (a viscous stress): its virtual work per unit time
+    potential accounts for (a viscous stress), at the level of strains ``η_a`` ``(A, dim)``:
+    its virtual work per unit time
     ``-Σ_a Δs <σ_a, δη_a>`` with ``Δs δη_a = dτ^{-1}_{Δs η_a}(-ζ_a + Ad_{τ(Δs η_a)} ζ_{a+1})``
     gives ``f_a = s_a - Ad*_{τ(Δs η_{a-1})} s_{a-1}``, ``s_a = (dτ^{-1}_{Δs η_a})^T σ_a``
     (``s_{-1} = s_A = 0``): the stress enters the rows exactly as the elastic one,
     ``λ = (dτ^{-1}_{Δs η})^T D_η l̄_d``, does."""
     group, tau = lagrangian.group, lagrangian.retraction
-    h = group.compose(group.inverse(g[:-1]), g[1:])            # τ(Δs η_a)
-    x = tau.tau_inv(h)                                         # Δs η_a
+    x = ds * eta
     s = jnp.einsum("aji,aj->ai", jax.vmap(tau.dtau_inv)(x), sigma)
+    h = tau.tau(x)                                             # τ(Δs η_a)
     pad = jnp.zeros((1, s.shape[-1]))
     return jnp.concatenate([s, pad]) - jnp.concatenate([pad, group.coAd(h, s)])
+
+
+def level_forces(forcing: Forcing, lagrangian, grid, g, cell: str) -> jax.Array:
+    """``f^j`` of every level ``j = 1..N-1`` of a march ``g`` ``(N+1, A+1, n, n)`` on the cells
+    ``cell`` (``"triangle"`` or ``"rectangle"``), ``(N-1, A+1, dim)``: the forces its steps
+    applied (for the work and the momentum balance of a forced march)."""
+    g = jnp.asarray(g, dtype=jnp.float64)
+    return _level_forces(forcing, lagrangian, grid, g, space_weights(cell, grid.A))
+
+
+@jax.jit
+def _level_forces(forcing, lagrangian, grid, g, weights):
+    def one(g_prev, g_cur, j):
+        return forcing.nodal(lagrangian, grid, g_prev, g_cur, grid.t0 + j * grid.dt, weights)
+
+    return jax.vmap(one)(g[:-2], g[1:-1], jnp.arange(1, grid.N))
 
 
 def spatial_impulse(lagrangian, grid, g, forces) -> jax.Array:

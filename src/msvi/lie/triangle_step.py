@@ -213,10 +213,11 @@ def forced_step(plan: TrianglePlan, state: TriangleState, j, left_vals, right_va
             return g.at[A].set(orthonormalize(
                 group.compose(last, tau.tau(ds * lag.rate(e, 1)))))
 
+        _, _, lam_ref = lag.momenta_of_deviations(last, at_rest, e_zero, dt, ds, j, A - 1)
+
         def end_equation(e):
             e = e[0]
             _, _, lam = lag.momenta_of_deviations(last, at_rest, e, dt, ds, j, A - 1)
-            _, _, lam_ref = lag.momenta_of_deviations(last, at_rest, e_zero, dt, ds, j, A - 1)
             stress = group.coAd(tau.tau(ds * lag.rate(e, 1)), lam)
             f_end = forces(end_level(e))[A] if plan.forcing.acts_at_free_end else jnp.zeros(d)
             r = stress / ds + dt * f_end

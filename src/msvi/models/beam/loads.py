@@ -43,11 +43,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from ...lie.equations import level_strains, relative_rates
-from ...lie.forcing import Forcing, space_weights, viscous_stress_forces
+from ...lie.forcing import Forcing, level_forces, viscous_stress_forces
 from ...pytree import register
 from ...solvers._validate import real_vector
 
-__all__ = ["BeamLoads", "Damping", "DistributedLoad", "Function", "PointLoad", "Table", "work"]
+__all__ = ["BeamLoads", "Damping", "DistributedLoad", "Function", "PointLoad", "Table", "cell",
+           "work"]
 
 
 def _concrete(x) -> bool:
@@ -262,17 +263,19 @@ class BeamLoads(Forcing):
             params = lagrangian.params
             xi = relative_rates(lagrangian, g_prev, g, grid.dt)         # ξ^{j-1}
             per_length -= jnp.asarray(self.damping.mass) * params.inertia * xi
-            rate = (level_strains(lagrangian, g, grid.ds)
-                    - level_strains(lagrangian, g_prev, grid.ds)) / grid.dt
+            eta = level_strains(lagrangian, g, grid.ds)
+            rate = (eta - level_strains(lagrangian, g_prev, grid.ds)) / grid.dt
             sigma = jnp.asarray(self.damping.stiffness) * params.stiffness * rate
-            f += viscous_stress_forces(lagrangian, grid.ds, g, sigma)
+            f += viscous_stress_forces(lagrangian, grid.ds, eta, sigma)
         return f + (weights * grid.ds)[:, None] * per_length
 
 
 register(BeamLoads, data=("point", "distributed", "damping"), static=())
 
 
-def _cell(lagrangian) -> str:
+def cell(lagrangian) -> str:
+    """``"rectangle"`` for a rectangle density, else ``"triangle"``: the cell of its
+    weights (:func:`msvi.lie.forcing.space_weights`)."""
     return "rectangle" if hasattr(lagrangian, "quadrature") else "triangle"
 
 
@@ -282,15 +285,11 @@ def work(lagrangian, grid, loads: BeamLoads, g) -> np.ndarray:
     docstring), ``(N-1,)``: ``loads.damping_only()`` gives the damping's (``≤ 0`` up to the
     lag of its rates), ``loads.without_damping()`` the loads'."""
     g = jnp.asarray(g, dtype=jnp.float64)
-    return np.asarray(_work(lagrangian, grid, loads, g, space_weights(_cell(lagrangian), grid.A)))
+    f = level_forces(loads, lagrangian, grid, g, cell(lagrangian))
+    return np.asarray(_work(lagrangian, grid, g, f))
 
 
 @jax.jit
-def _work(lagrangian, grid, loads, g, weights):
+def _work(lagrangian, grid, g, f):
     xi = relative_rates(lagrangian, g[:-1], g[1:], grid.dt)            # (N, A+1, 6)
-
-    def per_step(g_prev, g_cur, x_before, x_after, j):
-        f = loads.nodal(lagrangian, grid, g_prev, g_cur, grid.t0 + j * grid.dt, weights)
-        return grid.dt * jnp.sum(f * 0.5 * (x_before + x_after))
-
-    return jax.vmap(per_step)(g[:-2], g[1:-1], xi[:-1], xi[1:], jnp.arange(1, grid.N))
+    return grid.dt * jnp.sum(f * 0.5 * (xi[:-1] + xi[1:]), axis=(1, 2))
