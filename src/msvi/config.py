@@ -611,6 +611,12 @@ def as_dict(config: BeamConfig | ScalarConfig) -> dict:
 def to_toml(config: BeamConfig | ScalarConfig) -> str:
     """The configuration as a TOML document that :func:`load_config` reads back."""
     data = as_dict(config)
+    # no empty lists of loads: an edited file appends its [[loads.point]] tables
+    loads = data.get("loads", {})
+    for key in [k for k, v in loads.items() if v == []]:
+        del loads[key]
+    if "loads" in data and not loads:
+        del data["loads"]
     head = {k: data.pop(k) for k in ("model", "name", "description") if k in data}
     for key in list(data):
         if not isinstance(data[key], dict):
