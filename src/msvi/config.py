@@ -364,8 +364,6 @@ class BeamConfig(_Table):
 
     @model_validator(mode="after")
     def _consistent(self):
-        if self.march.direction == "static":
-            return self._static()
         space = self.march.direction == "space"
         if space and (self.loads.point or self.loads.distributed):
             raise ValueError("loads act in time stepping: space stepping takes none")
@@ -379,6 +377,8 @@ class BeamConfig(_Table):
             if held.get(load.node) in ("clamped", "prescribed"):
                 raise ValueError(f"loads.point.{k}.node: node {load.node} is "
                                  f"{held[load.node]}: a load there does no work")
+        if self.march.direction == "static":
+            return self._static()
         if space and self.initial.kind not in SPACE_DATA:
             raise ValueError("space stepping starts from end data: initial.kind must be "
                              "one of " + ", ".join(SPACE_DATA))
@@ -391,7 +391,6 @@ class BeamConfig(_Table):
         if self.initial.kind == "shape":
             _admissible_shape(self.initial, self.grid)
         return self
-
 
     def _static(self):
         """A static solve: the cantilever (left clamped, right natural) from the straight
@@ -415,12 +414,6 @@ class BeamConfig(_Table):
                 if load.table is not None or load.table_file is not None:
                     raise ValueError(f"loads.{kind}.{k}: a static solve takes constant loads "
                                      f"(march.load_steps ramps them); remove its table")
-                if kind == "point" and load.node == 0:
-                    raise ValueError(f"loads.point.{k}.node: node 0 is clamped: a load there "
-                                     f"does no work")
-                if kind == "point" and load.node > self.grid.A:
-                    raise ValueError(f"loads.point.{k}.node: node {load.node} is beyond the "
-                                     f"last node A = {self.grid.A}")
         return self
 
 
