@@ -502,8 +502,9 @@ def _truth_beside_stability(config, scenario, force: bool, progress: bool, log):
 def _run_static(config: BeamConfig, scenario, out: Path, log):
     """A static scenario: the equilibrium (msvi.models.beam.statics), written as
     ``equilibrium.nc`` (every load step), ``equilibrium.png`` and ``summary.json`` (the tip,
-    the load steps and their Newton iterations and residuals); a failed load step is reported
-    as ``status = "failed"`` with its node and residual, the load steps reached written."""
+    the load steps and their Newton iterations and residuals); a load step that fails after
+    its bisections is reported as ``status = "failed"`` with its node, residual and message
+    (which lists the load factors reached), in ``summary.json`` alone."""
     from .io.results import static_dataset, write_netcdf
     from .plots import plot_equilibrium
 
@@ -515,26 +516,22 @@ def _run_static(config: BeamConfig, scenario, out: Path, log):
                "load_steps_asked": config.march.load_steps}
     clock = time.perf_counter()
     files: list = []
-    path, factors, iterations, residual = None, [], [], []
+    solution = None
     try:
         solution = scenario.equilibrium()
-        path, factors = solution.path, solution.load_factors
-        iterations, residual = solution.iterations, solution.residual
     except NewtonError as err:
         summary.update(status="failed", failure={"node": list(err.node), "residual": err.residual,
                                                  "iterations": err.iterations,
                                                  "message": str(err)})
-        solution = None
-        if err.phi is not None and len(factors) == 0:
-            path = None
     summary["wall_time_s"] = time.perf_counter() - clock
     if solution is not None:
-        tip, root = path[-1, -1, :3, 3], path[-1, 0, :3, 3]
-        straight_tip = root + grid.A * grid.ds * path[-1, 0, :3, 2]
+        g = solution.g
+        tip, root = g[-1, :3, 3], g[0, :3, 3]
+        straight_tip = root + grid.A * grid.ds * g[0, :3, 2]
         summary.update({
-            "load_factors": [float(x) for x in factors],
-            "newton_iterations": [int(x) for x in iterations],
-            "largest_newton_residual": float(np.max(residual)),
+            "load_factors": [float(x) for x in solution.load_factors],
+            "newton_iterations": [int(x) for x in solution.iterations],
+            "largest_newton_residual": float(np.max(solution.residual)),
             "tip_position_m": [float(x) for x in tip],
             "tip_displacement_m": [float(x) for x in tip - straight_tip],
             "largest_strain": {"curvature": float(np.abs(solution.strain[:, :3]).max()),
