@@ -243,8 +243,9 @@ SPACE_DATA = ("seed-end-motion", "driven-end", "measured-end")
 class BeamSides(_Table):
     """Time stepping: ``left`` (``a = 0``) and ``right`` (``a = A``), ``natural`` (zero
     traction (4.8)), ``clamped`` (held where it starts) or ``prescribed`` (moved through the
-    poses of ``left_motion`` / ``right_motion``: a CSV file of one section's poses or a
-    NetCDF ``solution.nc``, whose first or last node is read; docs/config.md). Space
+    poses of ``left_motion`` / ``right_motion``: a CSV file of one section's poses, a
+    NetCDF ``solution.nc``, whose first or last node is read, or a CSV file of the end's
+    body twists, integrated from its pose at the start; docs/config.md). Space
     stepping: ``initial`` and ``final`` (``j = 0, N``), natural only (zero momentum (4.9))."""
 
     left: Literal["natural", "clamped", "prescribed"] | None = None
@@ -260,7 +261,7 @@ class BeamSides(_Table):
             kind, motion = getattr(self, side), getattr(self, f"{side}_motion")
             if kind == "prescribed" and not motion:
                 raise ValueError(f"{side} = 'prescribed' needs {side}_motion, the file of its "
-                                 f"poses")
+                                 f"poses or twists")
             if motion and kind != "prescribed":
                 raise ValueError(f"{side}_motion is the motion of a prescribed side: give "
                                  f"{side} = 'prescribed'")

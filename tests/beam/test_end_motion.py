@@ -1,15 +1,22 @@
 """Prescribed end motions (msvi.models.beam.end_motion), measurement noise and measurement
 files (msvi.io.measurements): exact integrals, exact interpolation, noise statistics, a bit-for-
-bit round trip and the refusals naming the row and the column."""
+bit round trip, twist tables integrated exactly for a constant twist and at second order for a
+smooth one, and the refusals naming the row and the column."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from msvi.io.measurements import MeasurementError, read_poses, write_poses
+from msvi.io.measurements import (
+    MeasurementError,
+    is_twist_file,
+    read_poses,
+    read_twists,
+    write_poses,
+)
 from msvi.lie import se3
-from msvi.models.beam.end_motion import PoseTable, WindowedTwist
+from msvi.models.beam.end_motion import PoseTable, TwistTable, WindowedTwist
 from msvi.models.beam.reconstruction import Measurements, add_noise
 from msvi.models.beam.seed import XI_0
 
@@ -147,3 +154,92 @@ def _bad_file(tmp_path, how):
 def test_bad_measurement_files_name_the_row_and_the_column(tmp_path, how, message):
     with pytest.raises(MeasurementError, match=message):
         read_poses(_bad_file(tmp_path, how))
+
+
+def _rotating_twist(t):
+    """A body twist whose direction turns: ``[ξ(t), ξ'(t)] ≠ 0``."""
+    t = np.asarray(t, float)
+    return np.stack([np.cos(2 * t), np.sin(2 * t), 0.3 + 0 * t,
+                     0.1 + 0 * t, 0.2 * np.sin(t), 1.0 + 0 * t], axis=1)
+
+
+def test_a_twist_table_is_exact_for_a_constant_twist():
+    """Constant samples ξ_k = ξ integrate to start · exp(t ξ), at and between the samples."""
+    start = WindowedTwist((0.3, -0.2, 0.1, 0.0, 0.5, 0.0), 1.0, "none").poses(0.7)[0]
+    t = np.linspace(0.0, 2.0, 11)
+    table = TwistTable(t, np.tile(XI_0, (t.size, 1)), start)
+    exact = WindowedTwist(XI_0, 2.0, "none")
+    fine = np.linspace(0.0, 2.0, 57)
+    assert np.abs(table.poses(fine) - start @ exact.poses(fine)).max() < 1e-13
+    assert table.duration == 2.0
+
+
+@pytest.mark.parametrize("case", ["fixed direction", "turning"])
+def test_a_twist_table_converges_at_second_order(case):
+    """Samples of a smooth twist integrate to its motion at second order in the sample
+    interval h (the Magnus rule of msvi.models.beam.end_motion): against the exact
+    exp(θ(t) ξ) for the windowed twist w(t) ξ of fixed direction, and against the same rule
+    on 64 times finer samples for a twist whose direction turns. The observed orders of the
+    largest pose error at the samples of h, over the samples h, h/2, h/4, lie in [1.9,
+    2.1]."""
+    T = 2.0
+    times = np.linspace(0.0, T, 41)      # samples of every table below
+    if case == "fixed direction":
+        motion = WindowedTwist(XI_0, T, "sin2")
+        reference = motion.poses(times)
+
+        def twist(t):
+            return motion.rate(t)[:, None] * np.asarray(XI_0)
+    else:
+        twist = _rotating_twist
+        fine = np.linspace(0.0, T, 40 * 64 + 1)
+        reference = TwistTable(fine, twist(fine)).poses(times)
+    errors = []
+    for K in (41, 81, 161):
+        t = np.linspace(0.0, T, K)
+        errors.append(np.abs(TwistTable(t, twist(t)).poses(times) - reference).max())
+    orders = np.log2(np.asarray(errors[:-1]) / np.asarray(errors[1:]))
+    assert errors[0] > 1e-6, errors        # the test measures the rule, not round-off
+    assert np.all((orders > 1.9) & (orders < 2.1)), (errors, orders)
+
+
+def test_a_twist_table_refuses_bad_samples():
+    t = np.array([0.0, 0.5, 1.0])
+    xi = np.tile(XI_0, (3, 1))
+    with pytest.raises(ValueError, match=r"twists must have shape \(3, 6\)"):
+        TwistTable(t, xi[:, :5])
+    bad = xi.copy()
+    bad[1, 4] = np.nan
+    with pytest.raises(ValueError, match="twists: row 1 is not finite"):
+        TwistTable(t, bad)
+    with pytest.raises(ValueError, match=r"row 2 has t = 0\.5 after 0\.5$"):
+        TwistTable(np.array([0.0, 0.5, 0.5]), xi)
+
+
+def _twist_csv(path, t, xi, units=("s", "1/s", "m/s")):
+    header = [f"t [{units[0]}]"] + [f"omega{i} [{units[1]}]" for i in (1, 2, 3)] + \
+        [f"v{i} [{units[2]}]" for i in (1, 2, 3)]
+    rows = [",".join(repr(float(v)) for v in (tk, *x)) for tk, x in zip(t, xi, strict=True)]
+    path.write_text("\n".join([",".join(header), *rows]) + "\n")
+    return path
+
+
+def test_a_twist_file_reads_back_exactly_and_bad_ones_are_refused(tmp_path):
+    t = np.linspace(0.0, 1.0, 5)
+    xi = _rotating_twist(t)
+    path = _twist_csv(tmp_path / "twist.csv", t, xi)
+    assert is_twist_file(path) and not is_twist_file(tmp_path / "none.csv")
+    back_t, back_xi = read_twists(path)
+    assert np.array_equal(back_t, t) and np.array_equal(back_xi, xi)
+    with pytest.raises(MeasurementError, match=r"column omega1 is in \[deg/s\]; give it in "
+                                               r"\[1/s\]"):
+        read_twists(_twist_csv(tmp_path / "deg.csv", t, xi, ("s", "deg/s", "m/s")))
+    lines = path.read_text().splitlines()
+    (tmp_path / "short.csv").write_text("\n".join([lines[0].replace("v3 [m/s]", "w3")]
+                                                  + lines[1:]) + "\n")
+    with pytest.raises(MeasurementError, match="missing column v3"):
+        read_twists(tmp_path / "short.csv")
+    lines[3] = lines[3].replace(lines[3].split(",")[0], lines[2].split(",")[0], 1)
+    (tmp_path / "times.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(MeasurementError, match="row 3, column t: the times must increase"):
+        read_twists(tmp_path / "times.csv")

@@ -1,6 +1,7 @@
 """Loads, damping and prescribed end motions in configurations: a table file against the same
 table in the config, a prescribed end read from the solution.nc of a run reproducing that run,
-the work and energy balance in summary.json, and bad loads refused (exit 2) by key and row."""
+an end moved by a file of its twists, the work and energy balance in summary.json, and bad loads
+refused (exit 2) by key and row."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ from click.testing import CliRunner
 
 from msvi.cli import main
 from msvi.config import as_dict, builtin_config
+from msvi.io.measurements import write_poses
+from msvi.models.beam.end_motion import WindowedTwist
 
 
 @pytest.fixture
@@ -85,6 +88,51 @@ def test_a_prescribed_end_read_from_a_solution_reproduces_its_run(runner, tmp_pa
         difference = np.abs(x["position"].values - y["position"].values).max()
         motion = np.abs(x["position"].values[-1] - x["position"].values[0]).max()
     assert difference <= 1e-12 and motion >= 1e-3
+
+
+def test_a_prescribed_end_given_by_its_twists_follows_their_integral(runner, tmp_path):
+    """The free beam of the test above with its end a = 0 moved by a twist CSV file of the
+    constant body twist ξ (``t [s], omega1 [1/s], ..., v3 [m/s]``): the end node of
+    solution.nc is g_0(0) exp(t ξ) at every level, to 1e-13 (the twist is integrated from the
+    end's pose in the first level, and level 1 takes the end's pose from it). A bad unit in
+    the file, and a file of poses that starts 1 cm from the beam's end, exit 2 naming the
+    key."""
+    free = as_dict(builtin_config("free-beam"))
+    free["grid"].update(N=60, A=6, ds=0.05)
+    free["march"]["local_solve"] = "closed-form"
+    xi = np.array([0.0, 20.0, 0.0, 1.0, 0.0, 0.5])
+    t = np.linspace(0.0, 0.01, 11)
+    header = "t [s],omega1 [1/s],omega2 [1/s],omega3 [1/s],v1 [m/s],v2 [m/s],v3 [m/s]"
+    rows = [",".join(repr(float(v)) for v in (tk, *xi)) for tk in t]
+    (tmp_path / "twist.csv").write_text("\n".join([header, *rows]) + "\n")
+    driven = {**free, "sides": {"left": "prescribed", "left_motion": str(tmp_path / "twist.csv"),
+                                "right": "natural"}}
+    result, out = run(runner, tmp_path, driven, "twisted")
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(out / "solution.nc") as ds:
+        time = ds["time"].values
+        g = np.zeros((time.size, 4, 4))
+        g[:, :3, :3] = ds["rotation"].transpose("time", "node", "component", "frame").values[:, 0]
+        g[:, :3, 3], g[:, 3, 3] = ds["position"].transpose("time", "node", "component").values[:, 0], 1
+    exact = g[0] @ WindowedTwist(tuple(xi), 1.0, "none").poses(time - time[0])
+    assert np.abs(g - exact).max() <= 1e-13
+    assert np.abs(g[-1, :3, 3] - g[0, :3, 3]).max() >= 5e-3           # the end moved
+    (tmp_path / "deg.csv").write_text("\n".join([header.replace("[1/s]", "[deg/s]"), *rows]))
+    driven["sides"]["left_motion"] = str(tmp_path / "deg.csv")
+    result, out = run(runner, tmp_path, driven, "bad")
+    assert result.exit_code == 2, result.output
+    assert "sides.left_motion: " in result.output and \
+        "column omega1 is in [deg/s]; give it in [1/s]" in result.output, result.output
+    assert not out.exists()
+    # a file of poses that does not start where the beam does: the end would jump
+    shifted = exact.copy()
+    shifted[:, 0, 3] += 0.01
+    write_poses(tmp_path / "shifted.csv", time, shifted[:, None])
+    driven["sides"]["left_motion"] = str(tmp_path / "shifted.csv")
+    result, out = run(runner, tmp_path, driven, "bad")
+    assert result.exit_code == 2, result.output
+    assert "sides.left_motion: the motion starts 0.01 " in result.output, result.output
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("edit, key, reason", [

@@ -7,6 +7,10 @@ its position ``x{k}, y{k}, z{k}`` [m] and its rotation matrix ``R{k}_11, R{k}_12
 [1], row by row (the columns of ``R`` are the directors ``d_1, d_2, d_3``). A file of an end
 motion needs section 0 only.
 
+**Twist CSV** (an end motion given by its velocities): the column ``t`` [s] and the body
+twist ``ξ = g^{-1} ġ`` of the end, ``omega1, omega2, omega3`` [1/s] and ``v1, v2, v3`` [m/s]
+(:class:`~msvi.models.beam.end_motion.TwistTable` integrates it).
+
 **NetCDF**: the layout of msvi's ``solution.nc`` (``docs/outputs.md``): the coordinate
 ``time`` [s] and the variables ``position`` (time, node, component) [m] and ``rotation``
 (time, node, component, frame) [1]; the nodes ``0`` and ``1`` are read. A ``solution.nc``
@@ -24,7 +28,8 @@ import numpy as np
 
 from .tables import read_columns
 
-__all__ = ["MeasurementError", "read_poses", "write_poses", "pose_columns", "ROTATION_TOL"]
+__all__ = ["MeasurementError", "read_poses", "write_poses", "pose_columns", "read_twists",
+           "is_twist_file", "TWIST_COLUMNS", "ROTATION_TOL"]
 
 #: the largest ``|R^T R - I|`` and ``|det R - 1|`` of a rotation read from a file
 ROTATION_TOL = 1e-6
@@ -37,6 +42,11 @@ class MeasurementError(ValueError):
 def pose_columns(k: int) -> list[str]:
     """The CSV columns of section ``k``."""
     return [f"{c}{k}" for c in "xyz"] + [f"R{k}_{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
+
+
+#: the columns of a twist CSV and their units
+TWIST_COLUMNS = {"omega1": "1/s", "omega2": "1/s", "omega3": "1/s",
+                 "v1": "m/s", "v2": "m/s", "v3": "m/s"}
 
 
 def _check_rotations(path, times_name, g, sections, row_offset: int) -> None:
@@ -144,3 +154,35 @@ def write_poses(path, t, g) -> Path:
         lines.append(",".join(repr(float(v)) for v in values))
     text = "\n".join(lines) + "\n"
     return atomic_write(Path(path), lambda tmp: Path(tmp).write_text(text))
+
+
+def is_twist_file(path) -> bool:
+    """Whether ``path`` is a CSV file whose header names a twist column (``omega1``): an end
+    motion given by its body twists rather than its poses."""
+    path = Path(path)
+    if path.suffix.lower() != ".csv" or not path.is_file():
+        return False
+    try:
+        with open(path, newline="") as f:
+            for line in f:
+                if line.strip() and not line.lstrip().startswith("#"):
+                    names = [cell.split("[")[0].strip() for cell in line.split(",")]
+                    return "omega1" in names
+    except (OSError, UnicodeDecodeError):
+        return False
+    return False
+
+
+def read_twists(path):
+    """``(t, ξ)``: the times ``(K,)`` [s] and body twists ``(K, 6)`` (``ω`` [1/s], ``v``
+    [m/s]) of the twist CSV file ``path`` (module docstring), at least 2 rows at increasing
+    times. Raises :class:`MeasurementError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise MeasurementError(f"{path}: no such file")
+    data = read_columns(path, {"t": "s", **TWIST_COLUMNS}, MeasurementError,
+                        hint="t [s], omega1 [1/s], omega2, omega3, v1 [m/s], v2, v3")
+    if data.shape[0] < 2:
+        raise MeasurementError(f"{path}: {data.shape[0]} data rows; at least 2 are needed")
+    _check_times(path, data[:, 0], "row", 1)
+    return data[:, 0], data[:, 1:]

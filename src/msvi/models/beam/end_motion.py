@@ -21,6 +21,16 @@ A table of poses ``(t_k, g_k)`` (a file of measured end motion) is interpolated 
 one-parameter subgroup between consecutive poses, ``g(t) = g_k exp(α log(g_k^{-1} g_{k+1}))``,
 ``α = (t - t_k)/(t_{k+1} - t_k)``: exact for a motion of constant twist between samples.
 
+A table of body twists ``(t_k, ξ_k)``, samples of ``ξ(t) = g^{-1} ġ`` (a gyroscope and a
+velocity sensor on the end), is integrated from a start pose by the second-order Magnus
+(trapezoidal) rule
+
+    g_{k+1} = g_k exp(h_k (ξ_k + ξ_{k+1}) / 2),     h_k = t_{k+1} - t_k,
+
+and then interpolated as a pose table. It is exact for a constant twist; for a smooth twist
+each step is off by ``O(h³)`` (the trapezoidal rule's error and the first commutator term of
+the Magnus series, ``∝ h³ [ξ, ξ']``), so the poses over a fixed interval by ``O(h²)``.
+
 Every motion is a value (a frozen dataclass) whose ``poses(t)`` is vectorized over an array of
 times and returns ``(len(t), 4, 4)``.
 """
@@ -36,7 +46,7 @@ import numpy as np
 
 from ...lie import se3
 
-__all__ = ["EndMotion", "WindowedTwist", "PoseTable", "WINDOWS"]
+__all__ = ["EndMotion", "WindowedTwist", "PoseTable", "TwistTable", "WINDOWS"]
 
 #: the windows ``w(t)`` on ``[0, T]`` and their integrals ``θ(t) = ∫_0^t w``
 WINDOWS = ("sin2", "sin4", "none")
@@ -164,3 +174,58 @@ class PoseTable(EndMotion):
         alpha = (t - self.times[k]) / (self.times[k + 1] - self.times[k])
         steps = np.asarray(_exp(jnp.asarray(alpha[:, None] * self._increments[k])))
         return self.g[k] @ steps
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class TwistTable(EndMotion):
+    """Samples ``ξ_k`` ``(K, 6)`` (``ω`` [1/s], ``v`` [m/s], body frame) of the body twist
+    ``g^{-1} ġ`` of an end at increasing times ``t_k`` ``(K,)``, integrated from the pose
+    ``start`` (default the identity) at ``t_0`` by the second-order Magnus rule
+    ``g_{k+1} = g_k exp(h_k (ξ_k + ξ_{k+1})/2)`` (module docstring); between samples, the
+    one-parameter subgroup through ``g_k`` and ``g_{k+1}`` (:class:`PoseTable`). Defined on
+    ``[t_0, t_{K-1}]``."""
+
+    times: np.ndarray
+    twists: np.ndarray
+    start: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.times, float)
+        xi = np.asarray(self.twists, float)
+        if t.ndim != 1 or t.size < 2:
+            raise ValueError(f"times must be a 1-D array of at least 2 times, got shape {t.shape}")
+        if xi.shape != (t.size, 6):
+            raise ValueError(f"twists must have shape ({t.size}, 6), got {xi.shape}")
+        bad = np.flatnonzero(~np.isfinite(xi).all(axis=1))
+        if bad.size:
+            raise ValueError(f"twists: row {int(bad[0])} is not finite: {xi[bad[0]].tolist()}")
+        start = np.eye(4) if self.start is None else np.asarray(self.start, float)
+        if start.shape != (4, 4):
+            raise ValueError(f"start must be a 4 x 4 pose, got shape {start.shape}")
+        steps = np.diff(t)
+        bad = np.flatnonzero(~(steps > 0))
+        if bad.size:
+            k = int(bad[0]) + 1
+            raise ValueError(f"times must increase: row {k} has t = {float(t[k])!r} after "
+                             f"{float(t[k - 1])!r}")
+        increments = np.asarray(_exp(jnp.asarray(steps[:, None] * (xi[:-1] + xi[1:]) / 2)))
+        g = np.empty((t.size, 4, 4))
+        g[0] = start
+        for k, step in enumerate(increments):
+            g[k + 1] = g[k] @ step
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "twists", xi)
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "_table", PoseTable(t, g))
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    @property
+    def g(self) -> np.ndarray:
+        """The poses ``g_k`` ``(K, 4, 4)`` at the sample times."""
+        return self._table.g
+
+    def poses(self, t) -> np.ndarray:
+        return self._table.poses(t)

@@ -24,7 +24,7 @@ from ...grid import Grid
 from ...lie import Cayley, Exponential, lie_space_stepping, lie_time_stepping, se3
 from ...solvers.solution import Solution
 from .density import QUADRATURES, Beam
-from .end_motion import EndMotion, PoseTable, WindowedTwist
+from .end_motion import EndMotion, PoseTable, TwistTable, WindowedTwist
 from .reconstruction import Measurements, Truth, add_noise, driven_truth, measure
 from .section import CrossSection, Material
 from .seed import XI_0, seed_end_motion
@@ -111,6 +111,9 @@ class BeamScenario:
         first, second = self.data(self.grid) if data is None else data
         march = lie_space_stepping if self.direction == "space" else lie_time_stepping
         keys = ("initial", "final") if self.direction == "space" else ("left", "right")
+        for side in self.sides:
+            if isinstance(side, PrescribedEnd):
+                second = side.start(first, second)
         sides = {k: (v(first, second) if callable(v) else v) for k, v in zip(keys, self.sides)}
         return march(self.beam.lagrangian, self.grid, first, second, **sides,
                      **{**self.options, **options})
@@ -250,21 +253,54 @@ def _beam(material: Material, section: CrossSection, gravity: tuple, retraction:
     return beam
 
 
-def _prescribed(path: str, grid: Grid, side: str):
-    """The poses of a prescribed side at the grid's times, from the file ``path``: the
-    section 0 of a CSV file, the first (``left``) or last (``right``) node of a NetCDF one
-    (:mod:`msvi.io.measurements`)."""
-    from ...io.measurements import MeasurementError, read_poses
+@dataclasses.dataclass(frozen=True, eq=False)
+class PrescribedEnd:
+    """The motion of a prescribed end ``node`` (``0`` or ``A``) at the grid's levels, from the
+    file of the configuration key ``key``: called with the first two levels, the poses
+    ``(N+1, 4, 4)``; :meth:`start` makes the first two levels agree with it."""
+
+    key: str
+    node: int
+    poses_of: Callable[[np.ndarray], np.ndarray]
+
+    def __call__(self, g0, g1) -> np.ndarray:
+        return self.poses_of(np.asarray(g0))
+
+    def start(self, g0, g1) -> np.ndarray:
+        """The second level with the end at the motion's pose of level 1 (the initial
+        velocity moves the other nodes); a first level whose end is not at the motion's
+        first pose is refused, naming the key (the end would jump at the first step)."""
+        poses = self(g0, g1)
+        gap = float(np.abs(np.asarray(g0)[self.node] - poses[0]).max())
+        if gap > 1e-9 * max(1.0, float(np.abs(poses[0][:3, 3]).max())):
+            raise ValueError(f"{self.key}: the motion starts {gap:.3g} (largest entry of the "
+                             f"4 x 4 pose) away from where the initial shape puts node "
+                             f"{self.node}; start the beam where the motion starts")
+        g1 = np.array(g1, dtype=np.float64)
+        g1[self.node] = poses[1]
+        return g1
+
+
+def _prescribed(path: str, grid: Grid, side: str) -> PrescribedEnd:
+    """The motion of a prescribed side from the file ``path`` (:mod:`msvi.io.measurements`):
+    the section 0 of a pose CSV file, the first (``left``) or last (``right``) node of a
+    NetCDF one, or the body twists of a twist CSV file, integrated (:class:`TwistTable`) from
+    the end's pose in the first level at the grid's first time."""
+    from ...io.measurements import MeasurementError, is_twist_file, read_poses, read_twists
 
     key = f"sides.{side}_motion"
-    netcdf = not str(path).lower().endswith(".csv")
-    node = grid.A if side == "right" and netcdf else 0
+    end = grid.A if side == "right" else 0
     try:
-        t, g = read_poses(path, (node,))
+        if is_twist_file(path):
+            relative = TwistTable(*read_twists(path)).poses(grid.times)
+            anchor = np.linalg.inv(relative[0])
+            return PrescribedEnd(key, end, lambda g0: g0[end] @ anchor @ relative)
+        netcdf = not str(path).lower().endswith(".csv")
+        t, g = read_poses(path, (end if netcdf else 0,))
         poses = PoseTable(t, g[:, 0]).poses(grid.times)
     except (MeasurementError, ValueError) as exc:
         raise ValueError(f"{key}: {exc}") from None
-    return lambda g0, g1: poses
+    return PrescribedEnd(key, end, lambda g0: poses)
 
 
 def _side(name: str):
