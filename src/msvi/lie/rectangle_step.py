@@ -414,7 +414,6 @@ def generic_step(plan: RectanglePlan, state: RectangleState, j, left_vals, right
     ``refactor`` is true, and returns the last one factored; the node-by-node solves return
     ``jacobian`` as given."""
     lag, grid = plan.lagrangian, plan.grid
-    group, tau = lag.group, lag.retraction
     dt, A = grid.dt, grid.A
     g = state.g
     eta_low = level_strains(lag, g, grid.ds)
