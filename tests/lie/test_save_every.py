@@ -1,5 +1,6 @@
-"""The Lie time march keeping every s-th level only (``save_every``): the kept levels, their
-velocities and every step's residual are those of the full history, bit for bit."""
+"""The Lie time march keeping every s-th level only (``save_every``), on triangles and on
+rectangles: the kept levels, their velocities and every step's residual are those of the full
+history, bit for bit."""
 
 from __future__ import annotations
 
@@ -54,6 +55,32 @@ def test_kept_levels_are_those_of_the_full_history(problem, closed_form, save_ev
     assert kept.info["save_every"] == save_every
 
 
+@pytest.mark.parametrize("quadrature, closed_form", [("trapezoidal", True),
+                                                     ("midpoint", False)])
+def test_rectangle_marches_keep_the_levels_of_the_full_history(problem, quadrature,
+                                                               closed_form):
+    """The rectangle cells (the trapezoidal closed-form step, the midpoint banded solve), the
+    last chunk running past N: the kept levels, the velocities of all A+1 time edges at the
+    kept j < N, and every step's residual and iterations, bit for bit."""
+    _, grid, g0, g1 = problem
+    beam = SCENARIOS["cantilever"].beam
+    lag = Beam(beam.material, beam.section, gravity=beam.gravity,
+               quadrature=quadrature).lagrangian
+    grid = dataclasses.replace(grid, N=40)
+    run = dict(left=g0[0], chunk=16, closed_form=closed_form)
+    full = lie_time_stepping(lag, grid, g0, g1, **run)
+    kept = lie_time_stepping(lag, grid, g0, g1, save_every=7, **run)
+    levels = kept.info["levels"]
+    assert levels.tolist() == [0, 7, 14, 21, 28, 35, 40]
+    np.testing.assert_array_equal(kept.phi, full.phi[levels])
+    assert kept.info["xi"].shape == (6, grid.A + 1, 6)
+    np.testing.assert_array_equal(kept.info["xi"], full.info["xi"][levels[:-1]])
+    np.testing.assert_array_equal(kept.residual, full.residual)
+    np.testing.assert_array_equal(kept.iterations, full.iterations)
+    assert kept.info["save_every"] == 7
+    assert np.abs(full.phi[-1] - full.phi[0]).max() > 1e-6        # the beam moved
+
+
 def test_a_failed_step_keeps_the_levels_kept_before_it(problem):
     lag, grid, g0, g1 = problem
     left = np.repeat(g0[0][None], grid.N + 1, axis=0)
@@ -82,5 +109,5 @@ def test_save_every_refuses_bad_values_and_what_needs_every_level(problem):
         lie_time_stepping(lag, grid, g0, g1, left=g0[0], save_every=5, on_chunk=print)
     beam = SCENARIOS["cantilever"].beam
     box = Beam(beam.material, beam.section, quadrature="midpoint").lagrangian
-    with pytest.raises(ValueError, match="the rectangle cells' march keeps every level"):
-        lie_time_stepping(box, grid, g0, g1, left=g0[0], save_every=5)
+    with pytest.raises(ValueError, match="on_chunk and resume need every level"):
+        lie_time_stepping(box, grid, g0, g1, left=g0[0], save_every=5, on_chunk=print)

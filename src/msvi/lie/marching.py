@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import NewtonError
 from ..grid import Grid
 from ..solvers import driver
-from ..solvers._validate import check_group_march
+from ..solvers._validate import check_group_march, check_save_every
 from ..solvers.boundary import Natural, as_condition
 from .march_state import MarchState
 from ..solvers.solution import Solution
@@ -78,8 +78,9 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     docs/performance.md). ``phi`` is then ``(M, A+1, n, n)``, ``info["levels"]`` the ``M``
     indices ``j`` kept, ``info["xi"]`` ``(M-1, A, dim)`` the velocities ``ξ^j`` at the kept
     ``j < N``; ``residual`` and ``iterations`` are still per step. The kept levels are those of
-    the full history bit for bit. Not with ``on_chunk``/``resume`` or rectangle cells (a
-    ``ValueError``); a failed step's :class:`~msvi.NewtonError` keeps the levels kept before it.
+    the full history bit for bit, on every cell (on rectangles ``info["xi"]`` is
+    ``(M-1, A+1, dim)``). Not with ``on_chunk``/``resume`` (a ``ValueError``); a failed
+    step's :class:`~msvi.NewtonError` keeps the levels kept before it.
 
     ``closed_form=True``: use the density's ``closed_form_step``, the same equations with the
     local solve written out (its contract:
@@ -107,28 +108,20 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
                          f"closed_form_step (the beam's triangle and trapezoidal cells with the "
                          f"Cayley map have one); use closed_form=False")
-    if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) \
-            or save_every < 1:
-        raise ValueError(f"save_every must be a positive integer, got {save_every!r}")
-    if save_every > 1:
-        if isinstance(lagrangian, LieRectangleLagrangian):
-            raise ValueError(f"save_every={save_every}: the rectangle cells' march keeps every "
-                             f"level; use save_every=1")
-        if on_chunk is not None or resume is not None:
-            raise ValueError(f"save_every={save_every}: on_chunk and resume need every level "
-                             f"(their states hold the whole history); use save_every=1")
-        out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
-                     as_condition(right, "a=A"), rtol, max_iter, chunk, "level",
-                     closed_form=closed_form, save_every=int(save_every), forcing=forcing)
-        return Solution(out.field, grid, "lie time stepping", out.residual, out.iterations,
-                        info={**_rates_info(lagrangian, out.rates, 0, "xi"),
-                              "levels": out.levels, "save_every": int(save_every)})
+    save_every = check_save_every(save_every, on_chunk, resume)
     if isinstance(lagrangian, LieRectangleLagrangian):
         extra = {} if resume is None else {"resume": resume}
         return rectangle_time_stepping(lagrangian, grid, g0, g1, left=left, right=right,
                                        rtol=rtol, max_iter=max_iter, chunk=chunk,
                                        on_chunk=on_chunk, closed_form=closed_form,
-                                       forcing=forcing, **extra)
+                                       forcing=forcing, save_every=save_every, **extra)
+    if save_every > 1:
+        out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
+                     as_condition(right, "a=A"), rtol, max_iter, chunk, "level",
+                     closed_form=closed_form, save_every=save_every, forcing=forcing)
+        return Solution(out.field, grid, "lie time stepping", out.residual, out.iterations,
+                        info={**_rates_info(lagrangian, out.rates, 0, "xi"),
+                              "levels": out.levels, "save_every": save_every})
     out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                  as_condition(right, "a=A"), rtol, max_iter, chunk, "level", on_chunk=on_chunk,
                  resume=resume, closed_form=closed_form, forcing=forcing)

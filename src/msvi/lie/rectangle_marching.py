@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import NewtonError
 from ..grid import Grid
 from ..solvers import driver
-from ..solvers._validate import check_group_march
+from ..solvers._validate import check_group_march, check_save_every
 from ..solvers.boundary import Natural, as_condition
 from ..solvers.solution import Solution
 from .march_data import check_march_data, side_values
@@ -37,7 +37,7 @@ __all__ = ["RectangleMarchState", "evolve", "flow", "rectangle_space_stepping",
 def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
            level_name: str, node_of=lambda j, a: (j, a), on_chunk=None,
            resume: RectangleMarchState | None = None, direction: str = "time",
-           closed_form: bool = False, forcing=None) -> driver.History:
+           closed_form: bool = False, forcing=None, save_every: int = 1) -> driver.History:
     """The checked data, the plan and the driver's march."""
     g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
     plan = RectanglePlan(lag, grid, isinstance(left, Natural), isinstance(right, Natural),
@@ -46,14 +46,15 @@ def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, m
              jnp.asarray(side_values(lag, grid, right, "last")))
     return driver.march(stepper_for(plan, direction), plan, g0, g1, sides, chunk=chunk,
                         node_of=node_of, level_name=level_name, on_chunk=on_chunk,
-                        resume=resume)
+                        resume=resume, save_every=save_every)
 
 
 def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,
                             left="natural", right="natural", rtol: float = 1e-12,
                             max_iter: int = 25, chunk: int = 256, on_chunk=None,
                             resume: RectangleMarchState | None = None,
-                            closed_form: bool = False, forcing=None) -> Solution:
+                            closed_form: bool = False, forcing=None,
+                            save_every: int = 1) -> Solution:
     """March the rectangle DCEL in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` (zero traction of the rectangle) or prescribed group
@@ -73,18 +74,28 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
     with the generic solve to its tolerance. A ``ValueError`` for a density without one.
 
     ``forcing``: nodal forces (:mod:`msvi.lie.forcing`), in the known part of each level's
-    rows (:func:`msvi.lie.rectangle_step.forced_state`)."""
+    rows (:func:`msvi.lie.rectangle_step.forced_state`).
+
+    ``save_every=s > 1``: keep only the levels ``j = 0, s, 2s, ..., N`` (``N`` always), bit
+    for bit those of the full history (the driver's :func:`~msvi.solvers.driver.march`):
+    ``info["levels"]`` the indices kept, ``info["xi"]`` the velocities ``(M-1, A+1, dim)``
+    of the kept ``j < N``; not with ``on_chunk`` or ``resume``."""
     g0, g1 = check_group_march(lagrangian, (LieRectangleLagrangian,), grid, g0, g1, rtol=rtol,
                                max_iter=max_iter, chunk=chunk, on_chunk=on_chunk)
+    save_every = check_save_every(save_every, on_chunk, resume)
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
                          f"closed_form_step (the beam's trapezoidal rectangles with the Cayley "
                          f"map have one); use closed_form=False")
     out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"), as_condition(right, "a=A"),
                  rtol, max_iter, chunk, "level", on_chunk=on_chunk, resume=resume,
-                 direction="time", closed_form=closed_form, forcing=forcing)
+                 direction="time", closed_form=closed_form, forcing=forcing,
+                 save_every=save_every)
+    info = {"xi": out.rates}
+    if save_every > 1:
+        info.update(levels=out.levels, save_every=save_every)
     return Solution(out.field, grid, f"lie time stepping ({lagrangian.quadrature} rectangles)",
-                    out.residual, out.iterations, info={"xi": out.rates})
+                    out.residual, out.iterations, info=info)
 
 
 def rectangle_space_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,

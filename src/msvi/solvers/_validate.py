@@ -145,6 +145,18 @@ def check_march_options(*, rtol: object, max_iter: object, chunk: object = 1,
     check_callback(on_chunk)
 
 
+def check_save_every(save_every: object, on_chunk: object = None, resume: object = None) -> int:
+    """``save_every``: a positive integer; above 1 only without ``on_chunk`` and ``resume``
+    (their states hold the whole history)."""
+    if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) \
+            or save_every < 1:
+        raise ValueError(f"save_every must be a positive integer, got {save_every!r}")
+    if save_every > 1 and (on_chunk is not None or resume is not None):
+        raise ValueError(f"save_every={save_every}: on_chunk and resume need every level "
+                         f"(their states hold the whole history); use save_every=1")
+    return int(save_every)
+
+
 def check_instance(value: object, kinds: tuple[type, ...], name: str) -> None:
     if not isinstance(value, kinds):
         expected = " or ".join(k.__name__ for k in kinds)
