@@ -90,6 +90,22 @@ def test_a_prescribed_end_read_from_a_solution_reproduces_its_run(runner, tmp_pa
     assert difference <= 1e-12 and motion >= 1e-3
 
 
+def test_a_clamped_end_does_not_move_with_the_initial_velocity(runner, tmp_path):
+    """The small cantilever released with a uniform initial velocity (0.01 m/s along d_2):
+    its clamped node a = 0 stays at its pose of level 0 at every level, level 1 included
+    (the velocity moves the other nodes), bit for bit."""
+    data = small_cantilever()
+    data["initial"]["velocity"] = [0.0, 0.0, 0.0, 0.0, 0.01, 0.0]
+    result, out = run(runner, tmp_path, data, "moving")
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(out / "solution.nc") as ds:
+        r = ds["position"].transpose("time", "node", "component").values
+        R = ds["rotation"].transpose("time", "node", "component", "frame").values
+    assert np.array_equal(r[:, 0], np.broadcast_to(r[0, 0], r[:, 0].shape))
+    assert np.array_equal(R[:, 0], np.broadcast_to(R[0, 0], R[:, 0].shape))
+    assert np.abs(r[1, -1] - r[0, -1]).max() >= 0.5 * 0.01 * data["grid"]["dt"]
+
+
 def test_a_prescribed_end_given_by_its_twists_follows_their_integral(runner, tmp_path):
     """The free beam of the test above with its end a = 0 moved by a twist CSV file of the
     constant body twist ξ (``t [s], omega1 [1/s], ..., v3 [m/s]``): the end node of

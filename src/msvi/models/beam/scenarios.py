@@ -256,8 +256,10 @@ def _beam(material: Material, section: CrossSection, gravity: tuple, retraction:
 @dataclasses.dataclass(frozen=True, eq=False)
 class PrescribedEnd:
     """The motion of a prescribed end ``node`` (``0`` or ``A``) at the grid's levels, from the
-    file of the configuration key ``key``: called with the first two levels, the poses
-    ``(N+1, 4, 4)``; :meth:`start` makes the first two levels agree with it."""
+    file of the configuration key ``key`` (or, for a clamped end, its pose in the first
+    level at every level): called with the first two levels, the poses ``(N+1, 4, 4)``;
+    :meth:`start` makes the first two levels agree with it (a clamped end does not move at
+    level 1 with the initial velocity)."""
 
     key: str
     node: int
@@ -303,13 +305,14 @@ def _prescribed(path: str, grid: Grid, side: str) -> PrescribedEnd:
     return PrescribedEnd(key, end, lambda g0: poses)
 
 
-def _side(name: str):
+def _side(name: str, grid: Grid):
     if name == "natural":
         return "natural"
-    if name == "clamped-first":   # the node a = 0 held where it starts
-        return lambda g0, g1: g0[0]
-    if name == "clamped-last":
-        return lambda g0, g1: g0[-1]
+    if name in ("clamped-first", "clamped-last"):   # the end held where it starts
+        side, node = ("left", 0) if name == "clamped-first" else ("right", grid.A)
+        levels = grid.N + 1
+        return PrescribedEnd(f"sides.{side}", node,
+                             lambda g0: np.broadcast_to(g0[node], (levels, 4, 4)))
     raise ValueError(f"side must be natural or clamped, got {name!r}")
 
 
@@ -394,9 +397,9 @@ def build(spec: dict) -> BeamScenario:
     else:
         left, right = sides.get("left", "natural"), sides.get("right", "natural")
         sides_t = (_prescribed(sides["left_motion"], grid, "left") if left == "prescribed"
-                   else _side("clamped-first" if left == "clamped" else left),
+                   else _side("clamped-first" if left == "clamped" else left, grid),
                    _prescribed(sides["right_motion"], grid, "right") if right == "prescribed"
-                   else _side("clamped-last" if right == "clamped" else right))
+                   else _side("clamped-last" if right == "clamped" else right, grid))
         forcing = _loads(spec.get("loads", {}), spec.get("damping", {}))
         if forcing is not None:
             march["forcing"] = forcing
