@@ -255,11 +255,11 @@ def _beam(material: Material, section: CrossSection, gravity: tuple, retraction:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class PrescribedEnd:
-    """The motion of a prescribed end ``node`` (``0`` or ``A``) at the grid's levels, from the
-    file of the configuration key ``key`` (or, for a clamped end, its pose in the first
-    level at every level): called with the first two levels, the poses ``(N+1, 4, 4)``;
-    :meth:`start` makes the first two levels agree with it (a clamped end does not move at
-    level 1 with the initial velocity)."""
+    """The motion of a prescribed end ``node`` (``0``, or ``A`` or ``-1``) at the grid's
+    levels, from the file of the configuration key ``key``, or, for a clamped end, its pose
+    in the first level: called with the first two levels, the poses ``(N+1, 4, 4)`` or one
+    pose ``(4, 4)`` for every level; :meth:`start` makes the first two levels agree with it
+    (a clamped end does not move at level 1 with the initial velocity)."""
 
     key: str
     node: int
@@ -272,14 +272,15 @@ class PrescribedEnd:
         """The second level with the end at the motion's pose of level 1 (the initial
         velocity moves the other nodes); a first level whose end is not at the motion's
         first pose is refused, naming the key (the end would jump at the first step)."""
-        poses = self(g0, g1)
-        gap = float(np.abs(np.asarray(g0)[self.node] - poses[0]).max())
-        if gap > 1e-9 * max(1.0, float(np.abs(poses[0][:3, 3]).max())):
+        poses = np.asarray(self(g0, g1))
+        first, second = (poses, poses) if poses.ndim == 2 else (poses[0], poses[1])
+        gap = float(np.abs(np.asarray(g0)[self.node] - first).max())
+        if gap > 1e-9 * max(1.0, float(np.abs(first[:3, 3]).max())):
             raise ValueError(f"{self.key}: the motion starts {gap:.3g} (largest entry of the "
                              f"4 x 4 pose) away from where the initial shape puts node "
                              f"{self.node}; start the beam where the motion starts")
         g1 = np.array(g1, dtype=np.float64)
-        g1[self.node] = poses[1]
+        g1[self.node] = second
         return g1
 
 
@@ -305,14 +306,12 @@ def _prescribed(path: str, grid: Grid, side: str) -> PrescribedEnd:
     return PrescribedEnd(key, end, lambda g0: poses)
 
 
-def _side(name: str, grid: Grid):
+def _side(name: str):
     if name == "natural":
         return "natural"
     if name in ("clamped-first", "clamped-last"):   # the end held where it starts
-        side, node = ("left", 0) if name == "clamped-first" else ("right", grid.A)
-        levels = grid.N + 1
-        return PrescribedEnd(f"sides.{side}", node,
-                             lambda g0: np.broadcast_to(g0[node], (levels, 4, 4)))
+        side, node = ("left", 0) if name == "clamped-first" else ("right", -1)
+        return PrescribedEnd(f"sides.{side}", node, lambda g0: g0[node])
     raise ValueError(f"side must be natural or clamped, got {name!r}")
 
 
@@ -397,9 +396,9 @@ def build(spec: dict) -> BeamScenario:
     else:
         left, right = sides.get("left", "natural"), sides.get("right", "natural")
         sides_t = (_prescribed(sides["left_motion"], grid, "left") if left == "prescribed"
-                   else _side("clamped-first" if left == "clamped" else left, grid),
+                   else _side("clamped-first" if left == "clamped" else left),
                    _prescribed(sides["right_motion"], grid, "right") if right == "prescribed"
-                   else _side("clamped-last" if right == "clamped" else right, grid))
+                   else _side("clamped-last" if right == "clamped" else right))
         forcing = _loads(spec.get("loads", {}), spec.get("damping", {}))
         if forcing is not None:
             march["forcing"] = forcing
