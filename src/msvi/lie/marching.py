@@ -57,7 +57,9 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     """March (4.7) in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` for (4.8) or prescribed group elements (constant,
-    ``(N+1, n, n)`` over ``j``, or a function of ``t``). Returns a :class:`~msvi.Solution`
+    ``(N+1, n, n)`` over ``j``, or a function of ``t``); the levels ``g^0, g^1`` are taken as
+    given, so a prescribed side's values are used from level 2 on (give ``g^0, g^1`` whose
+    end nodes follow it). Returns a :class:`~msvi.Solution`
     whose ``phi`` is the group field ``(N+1, A+1, n, n)`` and ``info["xi"]`` the velocities
     ``ξ_a^j`` ``(N, A, dim)`` the march solved for (exactly those of ``g^{j+1} = g^j τ(Δt ξ)``;
     recomputing them from ``g`` loses ``ε/(Δt|ξ|)`` to rounding). Raises
