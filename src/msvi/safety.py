@@ -429,14 +429,11 @@ def check_initial_beam(scenario) -> None:
         measured = scenario.measurements()
         first, second, source = measured.g0, measured.g1, f"the file {driven.file}"
     else:
-        first, second = scenario.data(grid)
+        try:        # with the prescribed and clamped ends where their motions put them
+            first, second = scenario.first_levels()
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
         source = "initial.strain and initial.velocity"
-        for side in scenario.sides:         # a prescribed end starts where its motion does
-            if hasattr(side, "start"):
-                try:
-                    second = side.start(first, second)
-                except ValueError as exc:
-                    raise InputError(str(exc)) from None
     first, second = (np.asarray(x, dtype=np.float64) for x in (first, second))
     axis = 1 if direction == "space" else 0
     g = np.stack([first, second, second], axis=axis)

@@ -98,6 +98,16 @@ class BeamScenario:
         return cantilever_equilibrium(self.beam, self.grid.A, self.grid.ds, clamp=clamp,
                                       loads=opts.pop("forcing", None), **opts)
 
+    def first_levels(self, data: tuple | None = None) -> tuple:
+        """The first two levels of the march, ``data`` or the scenario's own, with each
+        prescribed or clamped end at its motion's poses (:meth:`PrescribedEnd.start`: a
+        ``ValueError`` naming the key for a motion that does not start at the end)."""
+        first, second = self.data(self.grid) if data is None else data
+        for side in self.sides:
+            if isinstance(side, PrescribedEnd):
+                second = side.start(first, second)
+        return first, second
+
     def run(self, data: tuple | None = None, **options) -> Solution:
         """The march from the scenario's data, or from ``data = (first, second)``; a scenario
         of measurements (``driven-end``, ``measured-end``) starts from
@@ -108,12 +118,9 @@ class BeamScenario:
         if data is None and self.driven is not None:
             measured = self.measurements()
             data = (measured.g0, measured.g1)
-        first, second = self.data(self.grid) if data is None else data
+        first, second = self.first_levels(data)
         march = lie_space_stepping if self.direction == "space" else lie_time_stepping
         keys = ("initial", "final") if self.direction == "space" else ("left", "right")
-        for side in self.sides:
-            if isinstance(side, PrescribedEnd):
-                second = side.start(first, second)
         sides = {k: (v(first, second) if callable(v) else v) for k, v in zip(keys, self.sides)}
         return march(self.beam.lagrangian, self.grid, first, second, **sides,
                      **{**self.options, **options})
