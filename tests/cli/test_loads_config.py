@@ -107,8 +107,8 @@ def test_a_clamped_end_does_not_move_with_the_initial_velocity(runner, tmp_path)
 
 
 def test_a_prescribed_end_given_by_its_twists_follows_their_integral(runner, tmp_path):
-    """The free beam of the test above with its end a = 0 moved by a twist CSV file of the
-    constant body twist ξ (``t [s], omega1 [1/s], ..., v3 [m/s]``): the end node of
+    """The free beam of the solution.nc test above with its end a = 0 moved by a twist CSV
+    file of the constant body twist ξ (``t [s], omega1 [1/s], ..., v3 [m/s]``): the end node of
     solution.nc is g_0(0) exp(t ξ) at every level, to 1e-13 (the twist is integrated from the
     end's pose in the first level, and level 1 takes the end's pose from it). A bad unit in
     the file, and a file of poses that starts 1 cm from the beam's end, exit 2 naming the
@@ -129,7 +129,8 @@ def test_a_prescribed_end_given_by_its_twists_follows_their_integral(runner, tmp
         time = ds["time"].values
         g = np.zeros((time.size, 4, 4))
         g[:, :3, :3] = ds["rotation"].transpose("time", "node", "component", "frame").values[:, 0]
-        g[:, :3, 3], g[:, 3, 3] = ds["position"].transpose("time", "node", "component").values[:, 0], 1
+        g[:, :3, 3] = ds["position"].transpose("time", "node", "component").values[:, 0]
+        g[:, 3, 3] = 1.0
     exact = g[0] @ WindowedTwist(tuple(xi), 1.0, "none").poses(time - time[0])
     assert np.abs(g - exact).max() <= 1e-13
     assert np.abs(g[-1, :3, 3] - g[0, :3, 3]).max() >= 5e-3           # the end moved
