@@ -385,6 +385,11 @@ class BeamConfig(_Table):
                              "one of " + ", ".join(SPACE_DATA))
         if not space and self.initial.kind in SPACE_DATA:
             raise ValueError("time stepping starts from a shape: initial.kind must be shape")
+        if space and self.quadrature == "time-midpoint":
+            raise ValueError("quadrature: the space march of time-midpoint cells is not "
+                             "run (it marches the space-midpoint cell, whose level solve "
+                             "amplifies the checkerboard: docs/rectangle_lie.md); use "
+                             "trapezoidal or midpoint cells for space stepping")
         if space and (self.sides.left or self.sides.right):
             raise ValueError("space stepping has sides initial/final, not left/right")
         if not space and (self.sides.initial or self.sides.final):

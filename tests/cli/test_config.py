@@ -132,6 +132,24 @@ def test_bad_config_exits_2_naming_the_key_before_any_computation(runner, tmp_pa
     assert key in [p for p, _ in info.value.problems]
 
 
+def test_a_space_march_of_time_midpoint_cells_is_refused(runner, tmp_path):
+    """The seed's reconstruction (a space march) on time-midpoint cells would march the
+    space-midpoint cell (refused by the library, docs/rectangle_lie.md): the config is refused
+    naming ``quadrature``; on midpoint cells it is accepted."""
+    import tomli_w
+
+    data = tomllib.loads(runner.invoke(main, ["scenario", "show", "seed-beam"]).output)
+    assert data["march"]["direction"] == "space"
+    data["quadrature"] = "time-midpoint"
+    path = tmp_path / "space.toml"
+    path.write_text(tomli_w.dumps(data))
+    result = runner.invoke(main, ["run", str(path), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2 and not (tmp_path / "out").exists()
+    assert "quadrature: the space march of time-midpoint cells is not run" in result.output
+    data["quadrature"] = "midpoint"
+    assert parse_config(data).quadrature == "midpoint"
+
+
 def test_all_problems_are_reported_at_once():
     data = small_free_beam(dt=0.0, N=1)
     data["material"]["E"] = -5.0

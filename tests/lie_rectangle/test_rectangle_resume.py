@@ -33,6 +33,8 @@ def rotor(R, xi, eta):
 
 
 LAGS = {q: LieRectangleLagrangian(rotor, Cayley(so3), q, invariant=True) for q in QUADRATURES}
+#: the cells with a time march (the space-midpoint cell is refused: see the test below)
+MARCHED = tuple(q for q in QUADRATURES if q != "space-midpoint")
 
 
 def start(grid):
@@ -54,7 +56,7 @@ def march(quadrature, **options):
                                    **options), (g0, g1)
 
 
-@pytest.fixture(scope="module", params=QUADRATURES)
+@pytest.fixture(scope="module", params=MARCHED)
 def full(request):
     states = []
     sol, data = march(request.param, on_chunk=states.append)
@@ -156,3 +158,19 @@ def test_space_march_resumes_exactly(quadrature):
     np.testing.assert_array_equal(resumed.residual, sol.residual)
     with pytest.raises(ValueError, match="state is of a space march, this is a time march"):
         rectangle_time_stepping(lag, grid.transposed(), G0, G1, chunk=4, resume=states[0])
+
+
+def test_the_space_midpoint_cell_is_not_marched():
+    """The space-midpoint cell sees the marched rates only through their averages over
+    neighbouring nodes. Its time march (the space march of a time-midpoint field) is refused,
+    in both directions, before anything is compiled: on this chain with its clamp the largest
+    velocity grew from 0.5 to 3.2 and 54.8 rad/s in the first two steps, and with natural
+    sides the level solve failed at step 2 (docs/rectangle_lie.md)."""
+    g0, g1 = start(GRID)
+    with pytest.raises(ValueError, match="the space-midpoint cell is not marched"):
+        rectangle_time_stepping(LAGS["space-midpoint"], GRID, g0, g1)
+    grid = Grid(N=6, A=13, dt=0.1, ds=0.04)
+    G = np.array(so3.exp(jnp.zeros((grid.N + 1, 3))))
+    with pytest.raises(ValueError, match="march time-midpoint cells in time, and trapezoidal "
+                                         "or midpoint cells in space"):
+        rectangle_space_stepping(LAGS["time-midpoint"], grid, G, G)

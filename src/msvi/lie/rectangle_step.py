@@ -93,6 +93,17 @@ class RectanglePlan:
     closed_form: bool = False
     forcing: Forcing | None = None
 
+    def __post_init__(self):
+        if self.lagrangian.quadrature == "space-midpoint":
+            raise ValueError(
+                "the space-midpoint cell is not marched (the time march of a space-midpoint "
+                "density, or the space march of a time-midpoint one): its rows see the "
+                "marched rates only through their averages over neighbouring nodes, which "
+                "vanish for the checkerboard (-1)^a, so the level solve is nearly singular "
+                "with natural sides and amplifies the checkerboard with a prescribed one "
+                "(docs/rectangle_lie.md); march time-midpoint cells in time, and trapezoidal "
+                "or midpoint cells in space")
+
     @property
     def local(self) -> bool:
         """Trapezoidal cells of a split density: every row of a level involves its own node's

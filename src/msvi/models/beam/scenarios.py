@@ -364,8 +364,9 @@ def build(spec: dict) -> BeamScenario:
 
     The optional top-level key ``"quadrature"`` selects the cells of the beam's density:
     ``"triangle"`` (default, the paper's), ``"trapezoidal"``, ``"midpoint"`` or
-    ``"time-midpoint"`` (rectangle cells, :mod:`msvi.lie.rectangle`); both marches accept
-    every choice."""
+    ``"time-midpoint"`` (rectangle cells, :mod:`msvi.lie.rectangle`); time stepping accepts
+    every choice, space stepping every one but ``"time-midpoint"`` (whose space march is
+    refused, :class:`msvi.lie.rectangle_step.RectanglePlan`)."""
     spec = copy.deepcopy(spec)
     material = _material(spec["material"])
     section = _section(spec["section"], material.nu)
