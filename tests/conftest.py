@@ -16,12 +16,33 @@ mappings late in the run, and LLVM's allocation failed inside a compilation or a
 shared group below) are therefore released when the worker moves on to another
 (``jax.clear_caches()``, 4500 mappings back to 700); a program needed again later is read
 back from the persistent cache.
+
+The session compiles with less optimization effort than XLA's defaults (:data:`TEST_XLA_FLAGS`,
+added to ``XLA_FLAGS`` before JAX is imported, and inherited by the subprocesses): the
+classic CPU emitters in place of the fusion emitters, and LLVM's optimization level 0. The
+programs compute the same operations (no fast-math is enabled), possibly rounded in another
+order; the tests assert round-off bounds, not the bits of one compiler, and those that
+compare bit for bit compare two programs of one session. The Lie triangle tests
+(``tests/lie_dcel/test_lie_dcel.py``) then run in 27.1 s against 58.4 s (37.8 s with the
+classic emitters alone). The compiled code is slower, and a long march is run in a
+subprocess of its own at XLA's defaults (the fixture ``default_compiler_environment``): the
+README's main job runs in 35 s there, in 162 s at level 0. ``MSVI_TEST_XLA_FLAGS=default``
+keeps XLA's defaults for the whole session.
 """
 
 import atexit
 import os
 import shutil
 import tempfile
+
+#: the compile effort of the test session (module docstring)
+TEST_XLA_FLAGS = ("--xla_cpu_use_fusion_emitters=false", "--xla_backend_optimization_level=0")
+
+if os.environ.get("MSVI_TEST_XLA_FLAGS") != "default":
+    _given = os.environ.get("XLA_FLAGS", "").split()
+    _names = {flag.split("=")[0] for flag in _given}
+    os.environ["XLA_FLAGS"] = " ".join(
+        _given + [flag for flag in TEST_XLA_FLAGS if flag.split("=")[0] not in _names])
 
 _RUN_CACHE = "MSVI_TEST_COMPILATION_CACHE"
 
@@ -102,6 +123,18 @@ def pytest_collection_modifyitems(config, items):
 def _group(item) -> str | None:
     marker = item.get_closest_marker("xdist_group")
     return marker.args[0] if marker and marker.args else None
+
+
+@pytest.fixture(scope="session")
+def default_compiler_environment() -> dict:
+    """The environment of a subprocess that compiles with XLA's default optimization (the
+    session's :data:`TEST_XLA_FLAGS` left out of ``XLA_FLAGS``): for a march whose run time,
+    not its compilation, is what a test waits for."""
+    env = dict(os.environ)
+    env["XLA_FLAGS"] = " ".join(flag for flag in env.get("XLA_FLAGS", "").split()
+                                if flag not in TEST_XLA_FLAGS)
+    env["MSVI_TEST_XLA_FLAGS"] = "default"
+    return env
 
 
 def pytest_runtest_teardown(item, nextitem):

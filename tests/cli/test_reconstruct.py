@@ -4,6 +4,9 @@ stepping from the measured end), the replay of its measurements, the amplificati
 measurement noise against the stability prediction, and bad measurement files."""
 
 import json
+import subprocess
+import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,12 +18,21 @@ from msvi.models.beam.reconstruction import Measurements, add_noise, reconstruct
 from msvi.models.beam.scenarios import measurements_from_file, scenario
 
 
+def command(args, env):
+    """``msvi ARGS`` in a process of its own with the environment ``env``: ``exit_code`` and
+    ``output`` (stdout and stderr)."""
+    done = subprocess.run([sys.executable, "-c", "from msvi.cli import main; main()", *args],
+                          env=env, capture_output=True, text=True, check=False)
+    return SimpleNamespace(exit_code=done.returncode, output=done.stdout + done.stderr)
+
+
 @pytest.fixture(scope="module")
-def seed_run(tmp_path_factory):
-    """The README's main command, ``msvi run`` with no argument, run once for the module."""
+def seed_run(tmp_path_factory, default_compiler_environment):
+    """The README's main command, ``msvi run`` with no argument, run once for the module: in a
+    process of its own compiled at XLA's defaults (its marches are run-time bound,
+    tests/conftest.py)."""
     out = tmp_path_factory.mktemp("seed") / "seed-beam"
-    result = CliRunner().invoke(main, ["run", "--out", str(out)])
-    return result, out
+    return command(["run", "--out", str(out)], default_compiler_environment), out
 
 
 def test_the_main_command_completes_the_seed_problem(seed_run):
@@ -52,13 +64,14 @@ def test_the_main_command_completes_the_seed_problem(seed_run):
     assert read_netcdf(out / "truth.nc").sizes["node"] == 41
 
 
-def test_the_written_measurements_replay_the_run(seed_run, tmp_path):
+def test_the_written_measurements_replay_the_run(seed_run, tmp_path,
+                                                 default_compiler_environment):
     """``msvi reconstruct --data measurements.csv`` marches from the written measurements (17
-    digits): the same slices, bit for bit."""
+    digits): the same slices, bit for bit (compiled as the run was, at XLA's defaults)."""
     _, out = seed_run
     again = tmp_path / "again"
-    result = CliRunner().invoke(main, ["reconstruct", "--data", str(out / "measurements.csv"),
-                                       "--out", str(again)])
+    result = command(["reconstruct", "--data", str(out / "measurements.csv"), "--out",
+                      str(again)], default_compiler_environment)
     assert result.exit_code == 0, result.output
     assert "predicted stability" in result.output and "growth factor G" in result.output
     first = read_netcdf(out / "solution.nc")
