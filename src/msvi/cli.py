@@ -185,14 +185,21 @@ def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
     numerical failure (what was computed is still written) or an output that cannot be
     written, 2 on bad input (nothing computed, no folder created).
     """
-    from .config import resolve
+    from .config import BeamConfig, resolve
     from .runner import run as run_config
 
     def log(message: str) -> None:
         click.echo(f"msvi: {message}", err=True)
 
+    interrupted = "interrupted"
     try:
         config = resolve(target)
+        if isinstance(config, BeamConfig) and config.march.direction == "time":
+            interrupted = (f"interrupted; `msvi run {target} --resume` continues the run from "
+                           f"its last checkpoint")
+        else:       # the scalar fields, and the beam's space and static solves
+            interrupted = ("interrupted; this run writes no checkpoint (only the beam's time "
+                           "stepping does): run it again to start over")
         out = out or Path("msvi-output") / config.name
         if not resume and not quiet and (out / "checkpoint.npz").exists():
             log(f"{out / 'checkpoint.npz'} holds an interrupted run; starting over (add "
@@ -201,8 +208,7 @@ def run(target: str, out: Path | None, resume: bool, quiet: bool, verbose: bool,
         result = run_config(config, out, resume=resume, progress=progress,
                             log=log if verbose else None, force=force)
     except (Exception, KeyboardInterrupt) as exc:     # each kind gets its exit status
-        _run_failed(exc, debug, f"interrupted; `msvi run {target} --resume` continues a "
-                                f"time-stepping run from its last checkpoint")
+        _run_failed(exc, debug, interrupted)
     summary = result.summary
     stability = summary.get("stability", {})
     if stability.get("forced") and not quiet:

@@ -314,6 +314,8 @@ def checkpoint(tmp_path_factory):
     finally:
         msvi.io.checkpoint.write_checkpoint = original
     assert result.exit_code == 130, result.output
+    assert f"`msvi run {config} --resume` continues the run from its last checkpoint" \
+        in result.output
     return config, out, (out / "checkpoint.npz").read_bytes()
 
 

@@ -54,6 +54,8 @@ def test_ctrl_c_during_the_march_exits_130_without_traceback(tmp_path, k):
     assert status == 130, (status, output[-2000:])
     assert "interrupted" in output and "Traceback" not in output
     assert "internal error" not in output
+    # a scalar run writes no checkpoint: the line does not offer --resume
+    assert "this run writes no checkpoint" in output and "--resume" not in output
 
 
 @pytest.mark.slow

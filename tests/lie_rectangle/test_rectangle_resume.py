@@ -163,8 +163,8 @@ def test_space_march_resumes_exactly(quadrature):
 def test_the_space_midpoint_cell_is_not_marched():
     """The space-midpoint cell sees the marched rates only through their averages over
     neighbouring nodes. Its time march (the space march of a time-midpoint field) is refused,
-    in both directions, before anything is compiled: on this chain with its clamp the largest
-    velocity grew from 0.5 to 3.2 and 54.8 rad/s in the first two steps, and with natural
+    in both directions, before its march is compiled: on this chain with its clamp the largest
+    velocity grew from 0.40 to 3.2 and 54.8 rad/s in the first two steps, and with natural
     sides the level solve failed at step 2 (docs/rectangle_lie.md)."""
     g0, g1 = start(GRID)
     with pytest.raises(ValueError, match="the space-midpoint cell is not marched"):
