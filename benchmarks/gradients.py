@@ -10,7 +10,9 @@ On the shipped rubber cantilever (40 triangle elements, closed-form step, dt = 1
    respect to ``(E, G, dt)`` and the initial velocities (reverse mode through every step);
 2. ``jax.vmap`` over ``--batch`` cantilevers released from different curvatures against the
    same number of separate flows, at 0.2 s;
-3. the identification of ``E`` and ``G`` of the 20-element cantilever from a noiseless tip
+3. (``--batch-scaling`` alone) the time per step of one flow and of a vmapped batch for
+   ``A = 5, 10, 40`` and batches of 8 and 64: what a batch saves;
+4. the identification of ``E`` and ``G`` of the 20-element cantilever from a noiseless tip
    trajectory (``tests/test_inverse.py``'s experiment), wall time including compilation, in a
    fresh process (run ``python benchmarks/gradients.py --fit-only``).
 """
@@ -103,6 +105,35 @@ def batch_cost(repeat, size):
           f"one vmapped flow {t_vec:.3f} s, ratio {t_seq / t_vec:.2f}")
 
 
+def batch_scaling(repeat, steps=500):
+    """Where a batch can gain on one core: the time per step of one flow and of a vmapped
+    batch, for a few element counts and batch sizes (the closed-form triangle march of
+    :func:`batch_cost`). A batch saves the fixed cost of a step (the loop, the dispatch of its
+    kernels), not the work per element; where one flow's step is mostly work per element, a
+    batch of ``B`` flows costs about ``B`` flows."""
+    for A in (5, 10, 40):
+        beam, grid, _ = cantilever(A, steps)
+
+        def start(kappa, grid=grid):
+            eta = np.zeros((grid.A, 6))
+            eta[:, 0], eta[:, 5] = kappa, 1.0
+            return np.einsum("ij,ajk->aik", HORIZONTAL, from_strain(grid, eta))
+
+        def run(g0, beam=beam, grid=grid):
+            return msvi.time_flow(beam.lagrangian, grid, g0, g0, left=g0[0],
+                                  closed_form=True).field[-1, -1]
+
+        one, many = jax.jit(run), jax.jit(jax.vmap(run))
+        for size in (8, 64):
+            starts = jnp.asarray(np.stack([start(k) for k in
+                                           0.5 * np.random.default_rng(1).random(size)]))
+            t_one = best(lambda: one(starts[0]), repeat) / steps
+            t_many = best(lambda: many(starts), repeat) / steps
+            print(f"A = {A:3d}, batch {size:3d}: one flow {1e6 * t_one:6.2f} us/step, the "
+                  f"batch {1e6 * t_many / size:6.2f} us/step per flow, ratio "
+                  f"{size * t_one / t_many:.2f}")
+
+
 def fit_time(started: float):
     """The identification in this fresh process: ``started`` is the clock before the imports."""
     from msvi.inverse import beam_parameters, least_squares
@@ -138,9 +169,14 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--fit-only", action="store_true")
+    parser.add_argument("--batch-scaling", action="store_true",
+                        help="only the time per step of one flow and of batches, A = 5, 10, 40")
     args = parser.parse_args()
     if args.fit_only:
         fit_time(STARTED)
+        return
+    if args.batch_scaling:
+        batch_scaling(args.repeat)
         return
     gradient_cost(args.repeat)
     batch_cost(args.repeat, args.batch)
