@@ -75,6 +75,7 @@ from .closed_form import (
     matmul,
     matvec,
     orthonormalize,
+    rows,
     rtmul,
     rtvec,
     shift,
@@ -164,8 +165,9 @@ class CayleyBeamStep(BeamStep):
             ok, rel = ok.at[0].set(True), rel.at[0].set(0.0)
         Rc, pc = store(cay(w, u))
         mw_new, mv_new = coad(Rc, pc, muw, muv)
-        R_next, x_next = store((orthonormalize(store(matmul(R0, Rc))),
-                                   x0 + matvec(R0, pc)))
+        R0c = rows(R0, axis=1)
+        R_next, x_next = store((orthonormalize(store(matmul(R0c, Rc))),
+                                   x0 + matvec(R0c, pc)))
         if plan.right_natural:
             Rn, xn = R_next[..., A - 1 :], x_next[:, A - 1 :]
             Re, pe = Rrel[..., A - 1 :], prel[:, A - 1 :]

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 __all__ = ["cay", "cay_inv", "coad", "dcay_inv_t", "join", "local_solve", "matmul", "matvec",
-           "orthonormalize", "rtmul", "rtvec", "shift", "split", "store", "stress_momenta",
+           "orthonormalize", "rows", "rtmul", "rtvec", "shift", "split", "store", "stress_momenta",
            "vmax"]
 
 _EPS = float(np.finfo(np.float64).eps)
@@ -29,36 +29,83 @@ _EPS = float(np.finfo(np.float64).eps)
 # rolls of the component axis are not fused into their consumers), which the compiler fuses
 # into few loops, one per materialized array; a tuple of node arrays per component costs one
 # loop per component, and the launch of a loop is a large part of the work at these sizes
-# (docs/performance.md).
+# (docs/performance.md). The components are read through `rows` (and `entries`), whose
+# transpose in reverse mode is one stack per array rather than a pad per use (docs/design.md,
+# "Measured cost"); the helpers take an array or its components.
+
+def rows(a, axis=0):
+    """The three components of ``a`` along ``axis`` (a vector's rows, a matrix's rows or, for
+    ``axis = 1``, its columns), taken at once, so that reverse mode gathers their cotangents
+    by one ``stack`` (an ``unstack`` of the tangent, whose transpose that is): an index per use
+    transposes into a pad of each cotangent to the whole array, and the pads and their sums
+    were more than half of a gradient step's time. The values are plain indexing (the
+    forward program is the one the indices give). A tuple of components is returned as it
+    is, so that a helper may be given the components of an array used several times."""
+    return a if isinstance(a, tuple) else _components(a, axis)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(1,))
+def _components(a, axis):
+    return (a[0], a[1], a[2]) if axis == 0 else (a[:, 0], a[:, 1], a[:, 2])
+
+
+@_components.defjvp
+def _components_jvp(axis, primals, tangents):
+    return _components(*primals, axis), tuple(jnp.unstack(tangents[0], axis=axis))
+
+
+@jax.custom_jvp
+def entries(M):
+    """The nine entries ``M[r][i]`` of a matrix field ``(3, 3, n)``, as nested tuples (as
+    :func:`rows`: indices in value, one ``unstack`` of the nine rows in the tangent)."""
+    return tuple(tuple(M[r, i] for i in range(3)) for r in range(3))
+
+
+@entries.defjvp
+def _entries_jvp(primals, tangents):
+    (M,), (dM,) = primals, tangents
+    e = jnp.unstack(dM.reshape((9,) + dM.shape[2:]))
+    return entries(M), (e[0:3], e[3:6], e[6:9])
+
 
 def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    a0, a1, a2 = rows(a)
+    b0, b1, b2 = rows(b)
+    return a0 * b0 + a1 * b1 + a2 * b2
 
 
 def _cross(a, b):
-    return jnp.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                      a[0] * b[1] - a[1] * b[0]])
+    a0, a1, a2 = rows(a)
+    b0, b1, b2 = rows(b)
+    return jnp.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def matvec(M, x):
     """``M x``."""
-    return M[:, 0] * x[0] + M[:, 1] * x[1] + M[:, 2] * x[2]
+    m0, m1, m2 = rows(M, axis=1)
+    x0, x1, x2 = rows(x)
+    return m0 * x0 + m1 * x1 + m2 * x2
 
 
 def rtvec(M, x):
     """``M^T x``."""
-    return x[0] * M[0] + x[1] * M[1] + x[2] * M[2]
+    m0, m1, m2 = rows(M)
+    x0, x1, x2 = rows(x)
+    return x0 * m0 + x1 * m1 + x2 * m2
 
 
 def matmul(A, B):
     """``A B``."""
-    return (A[:, 0, None] * B[None, 0] + A[:, 1, None] * B[None, 1]
-            + A[:, 2, None] * B[None, 2])
+    a0, a1, a2 = rows(A, axis=1)
+    b0, b1, b2 = rows(B)
+    return a0[:, None] * b0[None] + a1[:, None] * b1[None] + a2[:, None] * b2[None]
 
 
 def rtmul(A, B):
     """``A^T B``."""
-    return A[0][:, None] * B[0][None] + A[1][:, None] * B[1][None] + A[2][:, None] * B[2][None]
+    a0, a1, a2 = rows(A)
+    b0, b1, b2 = rows(B)
+    return a0[:, None] * b0[None] + a1[:, None] * b1[None] + a2[:, None] * b2[None]
 
 
 def _mat(rows):
@@ -70,42 +117,47 @@ def _mat(rows):
 
 def _solve3(M, r):
     """``M^{-1} r`` by the adjugate (Cramer's rule)."""
-    c0, c1, c2 = _cross(M[1], M[2]), _cross(M[2], M[0]), _cross(M[0], M[1])
-    inv_det = 1.0 / _dot(M[0], c0)
-    return inv_det * (r[0] * c0 + r[1] * c1 + r[2] * c2)
+    M0, M1, M2 = rows(M)
+    c0, c1, c2 = _cross(M1, M2), _cross(M2, M0), _cross(M0, M1)
+    inv_det = 1.0 / _dot(M0, c0)
+    r0, r1, r2 = rows(r)
+    return inv_det * (r0 * c0 + r1 * c1 + r2 * c2)
 
 
 def orthonormalize(R):
     """One Newton-Schulz step ``R (3I - R^T R)/2`` (as :func:`msvi.lie.triangle_step.orthonormalize`)."""
+    R = entries(R)
     S = {}
     for k in range(3):
         for i in range(k, 3):
-            S[k, i] = S[i, k] = R[0, k] * R[0, i] + R[1, k] * R[1, i] + R[2, k] * R[2, i]
+            S[k, i] = S[i, k] = R[0][k] * R[0][i] + R[1][k] * R[1][i] + R[2][k] * R[2][i]
     T = tuple(tuple(1.5 - 0.5 * S[k, i] if k == i else -0.5 * S[k, i] for i in range(3))
               for k in range(3))
-    return _mat(tuple(tuple(R[k, 0] * T[0][i] + R[k, 1] * T[1][i] + R[k, 2] * T[2][i]
+    return _mat(tuple(tuple(R[k][0] * T[0][i] + R[k][1] * T[1][i] + R[k][2] * T[2][i]
                             for i in range(3)) for k in range(3)))
 
 
 def cay(w, u):
     """``cay(w, u) = (R, p)``: ``R = I + 4/(4+|w|²)(W + W²/2)``, ``p = (I - W/2)^{-1} u``
     (se3.cay), with ``W² = w w^T - |w|² I``."""
-    ww = _dot(w, w)
+    wr = rows(w)
+    ww = _dot(wr, wr)
     k = 1.0 / (4.0 + ww)
     a = 1.0 - 2.0 * k * ww
-    h = 4.0 * k * w
-    t = 2.0 * k * w
+    h = tuple((4.0 * k) * x for x in wr)
+    t = tuple((2.0 * k) * x for x in wr)
     W = ((None, -h[2], h[1]), (h[2], None, -h[0]), (-h[1], h[0], None))
-    R = _mat(tuple(tuple(a + t[r] * w[r] if r == i else W[r][i] + t[r] * w[i]
+    R = _mat(tuple(tuple(a + t[r] * wr[r] if r == i else W[r][i] + t[r] * wr[i]
                          for i in range(3)) for r in range(3)))
-    wxu = _cross(w, u)
-    return R, u + k * (2.0 * wxu + _cross(w, wxu))
+    wxu = _cross(wr, u)
+    return R, u + k * (2.0 * wxu + _cross(wr, wxu))
 
 
 def cay_inv(R, p):
     """``cay^{-1}(R, p) = (vee(2 (R - R^T)/(1 + tr R)), p - ½ w × p)`` (se3.cay_inv)."""
-    k = 2.0 / (1.0 + R[0, 0] + R[1, 1] + R[2, 2])
-    w = k * jnp.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    R = entries(R)
+    k = 2.0 / (1.0 + R[0][0] + R[1][1] + R[2][2])
+    w = k * jnp.stack([R[2][1] - R[1][2], R[0][2] - R[2][0], R[1][0] - R[0][1]])
     return w, p - 0.5 * _cross(w, p)
 
 
@@ -117,20 +169,20 @@ def dcay_inv_t(w, u, yw, yv):
     conserves what they measure to rounding without a drift. The entries are written out with
     the structural zeros and ones of ``I`` and ``W`` left out (``0 - x = -x``, ``1 x = x``:
     the same values; about 7% of the step's time was the arithmetic on them)."""
-    w0, w1, w2 = w[0], w[1], w[2]
-    u0, u1, u2 = u[0], u[1], u[2]
+    w0, w1, w2 = rows(w)
+    u0, u1, u2 = rows(u)
     h0, h1, h2 = 0.5 * w0, 0.5 * w1, 0.5 * w2
     q01, q02, q12 = 0.25 * w0 * w1, 0.25 * w0 * w2, 0.25 * w1 * w2
     P = ((1.0 + 0.25 * w0 * w0, h2 + q01, -h1 + q02),
          (-h2 + q01, 1.0 + 0.25 * w1 * w1, h0 + q12),
          (h1 + q02, -h0 + q12, 1.0 + 0.25 * w2 * w2))
-    wu = _dot(w, u)
+    wu = w0 * u0 + w1 * u1 + w2 * u2
     g0, g1, g2 = 0.5 * u0, 0.5 * u1, 0.5 * u2
     Q = ((0.25 * (u0 * w0 - wu), g2 + 0.25 * (u0 * w1), -g1 + 0.25 * (u0 * w2)),
          (-g2 + 0.25 * (u1 * w0), 0.25 * (u1 * w1 - wu), g0 + 0.25 * (u1 * w2)),
          (g1 + 0.25 * (u2 * w0), -g0 + 0.25 * (u2 * w1), 0.25 * (u2 * w2 - wu)))
-    a0, a1, a2 = yw[0], yw[1], yw[2]
-    b0, b1, b2 = yv[0], yv[1], yv[2]
+    a0, a1, a2 = rows(yw)
+    b0, b1, b2 = rows(yv)
     out_w = jnp.stack([a0 * P[0][i] + a1 * P[1][i] + a2 * P[2][i]
                        + (b0 * Q[0][i] + b1 * Q[1][i] + b2 * Q[2][i]) for i in range(3)])
     out_v = jnp.stack([b0 + b1 * (-h2) + b2 * h1,
@@ -141,7 +193,8 @@ def dcay_inv_t(w, u, yw, yv):
 
 def coad(R, p, mw, mv):
     """``Ad*_{(R,p)} μ = (R^T (μ_w + μ_v × p), R^T μ_v)`` (se3.coAd)."""
-    return rtvec(R, mw + _cross(mv, p)), rtvec(R, mv)
+    R, mvr = rows(R), rows(mv)
+    return rtvec(R, mw + _cross(mvr, p)), rtvec(R, mvr)
 
 
 def store(x):
@@ -191,8 +244,9 @@ def stress_momenta(R, x, stiffness, dt, ds, weight):
     Cv = jnp.asarray(stiffness[3:])[:, None]
     e3 = jnp.asarray([0.0, 0.0, 1.0])[:, None]
     R0, R1, x0, x1 = R[..., :-1], R[..., 1:], x[:, :-1], x[:, 1:]
-    Rrel = rtmul(R0, R1)
-    prel = rtvec(R0, x1 - x0)
+    R0r = rows(R0)
+    Rrel = rtmul(R0r, R1)
+    prel = rtvec(R0r, x1 - x0)
     ws, us = cay_inv(Rrel, prel)
     Rrel, prel, ws, us = store((Rrel, prel, ws, us))
     yw = (-weight * dt) * Cw * ws
@@ -207,8 +261,9 @@ def _momentum(w, bv):
     # of the denominator then touches only the small q (written as the quotient of the
     # whole, it biases p by a relative ε that is nearly the same every step, and the
     # momentum drifts linearly)
-    ww = 0.25 * _dot(w, w)
-    q = 0.5 * _cross(w, bv) + (-0.25 * _dot(w, bv)) * w + ww * bv
+    wr, br = rows(w), rows(bv)
+    ww = 0.25 * _dot(wr, wr)
+    q = 0.5 * _cross(wr, br) + (-0.25 * _dot(wr, br)) * w + ww * bv
     return store(bv - (1.0 / (1.0 + ww)) * q)
 
 
@@ -220,7 +275,7 @@ def _rows(dt, ds, Jw, m, kw, kv, dgv, bv, omega):
     p = _momentum(w, bv)
     u = (dt / m) * p
     dts = dt * ds
-    mu = store(dcay_inv_t(w, u, dts * Jw * omega, dts * p))
+    mu = store(dcay_inv_t(rows(w), u, dts * Jw * omega, dts * p))
     ew = mu[0] / dt + kw
     ev = mu[1] / dt + kv - dgv
     return w, u, p, mu, ew, ev
@@ -242,6 +297,48 @@ def local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_step
     by the construction of ``p``), not those of the iteration; the values are the
     iteration's."""
     return _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved)[1:]
+
+
+def _rotational_jacobian(dt, Jw, m, omega, p, exact):
+    """``dF/dω`` of ``F(ω) = J_ω ω + (Δt/2) ω × J_ω ω + (Δt²/4)(ω·J_ω ω) ω
+    + (Δt²/4m)(|p|² ω - (p·ω) p) - b_w`` (the rotational rows ``E_w = Δs F``, module docstring
+    of :mod:`msvi.models.beam.cayley_step`), ``(3, 3, n)``: with ``p`` held fixed, or
+    (``exact``) with its dependence on ``ω`` too,
+    ``dp/dω = (Δt/2) (I + W/2)^{-1} P̂ = (Δt/2) (I - W/2 + w w^T/4) P̂/(1 + |w|²/4)``
+    (from ``(I + W/2) p = b_v``; ``P̂ x = p × x``). The exact one is the derivative of the
+    rows that the tangent rule of the solve inverts (:func:`_solve_nodes_jvp`)."""
+    c = dt * dt / (4.0 * m)
+    pi = Jw * omega
+    diag = 0.25 * dt * dt * _dot(omega, pi) + c * _dot(p, p)
+    o, q = omega, pi
+    Wo = ((None, -o[2], o[1]), (o[2], None, -o[0]), (-o[1], o[0], None))
+    Wq = ((None, -q[2], q[1]), (q[2], None, -q[0]), (-q[1], q[0], None))
+    hw = 0.5 * dt * dt * omega
+    cp = c * p
+    DF = _mat(tuple(tuple(
+        (Jw[r, 0] + diag) + hw[r] * q[r] - cp[r] * p[r] if r == i else
+        0.5 * dt * (Wo[r][i] * Jw[i, 0] - Wq[r][i]) + hw[r] * q[i] - cp[r] * p[i]
+        for i in range(3)) for r in range(3)))
+    if exact:
+        w = dt * omega
+        h = 0.5 * w
+        Wh = ((None, -h[2], h[1]), (h[2], None, -h[0]), (-h[1], h[0], None))
+        P = tuple(tuple(1.0 + 0.25 * w[r] * w[r] if r == i else
+                        -Wh[r][i] + 0.25 * w[r] * w[i] for i in range(3))
+                  for r in range(3))
+        Ph = ((None, -p[2], p[1]), (p[2], None, -p[0]), (-p[1], p[0], None))
+        sc = (0.5 * dt) / (1.0 + 0.25 * _dot(w, w))
+        dp = _mat(tuple(tuple(sc * sum(P[r][l] * Ph[l][i] for l in range(3) if l != i)
+                              for i in range(3)) for r in range(3)))
+        dp = store(dp)
+        po = _dot(p, omega)
+        Gp = tuple(tuple(c * (2.0 * omega[r] * p[i] - po - p[r] * omega[i]) if r == i
+                         else c * (2.0 * omega[r] * p[i] - p[r] * omega[i])
+                         for i in range(3)) for r in range(3))
+        DF = DF + _mat(tuple(tuple(Gp[r][0] * dp[0, i] + Gp[r][1] * dp[1, i]
+                                   + Gp[r][2] * dp[2, i] for i in range(3))
+                             for r in range(3)))
+    return DF
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
@@ -278,41 +375,10 @@ def _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solv
         return ew, err, scale, (w, u, mu), p
 
     def newton(omega, ew, p, exact=False):
-        """A Newton step for ``E_w(ω) = Δs F(ω)``, with the ``3 x 3`` Jacobian ``Δs dF/dω``,
-        ``F(ω) = J_ω ω + (Δt/2) ω × J_ω ω + (Δt²/4)(ω·J_ω ω) ω + (Δt²/4m)(|p|² ω - (p·ω) p)
-        - b_w``: with ``p`` held fixed, or (``exact``) with its dependence on ``ω`` too,
-        ``dp/dω = (Δt/2) (I + W/2)^{-1} P̂ = (Δt/2) (I - W/2 + w w^T/4) P̂/(1 + |w|²/4)``
-        (from ``(I + W/2) p = b_v``; ``P̂ x = p × x``)."""
-        pi = Jw * omega
-        diag = 0.25 * dt * dt * _dot(omega, pi) + c * _dot(p, p)
-        o, q = omega, pi
-        Wo = ((None, -o[2], o[1]), (o[2], None, -o[0]), (-o[1], o[0], None))
-        Wq = ((None, -q[2], q[1]), (q[2], None, -q[0]), (-q[1], q[0], None))
-        hw = 0.5 * dt * dt * omega
-        cp = c * p
-        DF = _mat(tuple(tuple(
-            (Jw[r, 0] + diag) + hw[r] * q[r] - cp[r] * p[r] if r == i else
-            0.5 * dt * (Wo[r][i] * Jw[i, 0] - Wq[r][i]) + hw[r] * q[i] - cp[r] * p[i]
-            for i in range(3)) for r in range(3)))
-        if exact:
-            w = dt * omega
-            h = 0.5 * w
-            Wh = ((None, -h[2], h[1]), (h[2], None, -h[0]), (-h[1], h[0], None))
-            P = tuple(tuple(1.0 + 0.25 * w[r] * w[r] if r == i else
-                            -Wh[r][i] + 0.25 * w[r] * w[i] for i in range(3))
-                      for r in range(3))
-            Ph = ((None, -p[2], p[1]), (p[2], None, -p[0]), (-p[1], p[0], None))
-            sc = (0.5 * dt) / (1.0 + 0.25 * _dot(w, w))
-            dp = _mat(tuple(tuple(sc * sum(P[r][l] * Ph[l][i] for l in range(3) if l != i)
-                                  for i in range(3)) for r in range(3)))
-            dp = store(dp)
-            po = _dot(p, omega)
-            Gp = tuple(tuple(c * (2.0 * omega[r] * p[i] - po - p[r] * omega[i]) if r == i
-                             else c * (2.0 * omega[r] * p[i] - p[r] * omega[i])
-                             for i in range(3)) for r in range(3))
-            DF = DF + _mat(tuple(tuple(Gp[r][0] * dp[0, i] + Gp[r][1] * dp[1, i]
-                                       + Gp[r][2] * dp[2, i] for i in range(3))
-                                 for r in range(3)))
+        """A Newton step for ``E_w(ω) = Δs F(ω)`` with the ``3 x 3`` Jacobian ``Δs dF/dω``
+        (:func:`_rotational_jacobian`: with ``p`` held fixed, or, ``exact``, with its
+        dependence on ``ω`` too)."""
+        DF = _rotational_jacobian(dt, Jw, m, omega, p, exact)
         return store(omega - _solve3(store(DF), (1.0 / ds) * ew))
 
     def bound(scale):
@@ -355,25 +421,27 @@ def _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solv
 
 @_solve_nodes.defjvp
 def _solve_nodes_jvp(newton_steps, primals, tangents):
-    """The implicit function at the root: ``∂E_w/∂ω δω = -δE_w`` at each node (``3 x 3``,
-    by the adjugate), then the outputs' tangents from ``(ω, data)``."""
+    """The implicit function at the root: ``∂E_w/∂ω δω = -δE_w`` at each node, with the
+    ``3 x 3`` Jacobian ``∂E_w/∂ω = Δs dF/dω`` in closed form (:func:`_rotational_jacobian`,
+    exact: the forward-mode columns agree with it to 3e-16 relative) and solved by the
+    adjugate; then the outputs' tangents, the sum of their parts from the data (computed with
+    ``δE_w``) and from ``δω``."""
     out = _solve_nodes(newton_steps, *primals)
     omega = out[0]
     data, d_data = primals[:6], tangents[:6]     # plan, Jw, m, kw, kv, dgv
+    plan, Jw, m = data[:3]
+    dt, ds = plan.grid.dt, plan.grid.ds
 
     def outputs(omega, plan, Jw, m, kw, kv, dgv):
         dt, ds = plan.grid.dt, plan.grid.ds
-        w, u, _, mu, ew, _ = _rows(dt, ds, Jw, m, kw, kv, dgv, (1.0 / ds) * (dgv - kv), omega)
-        return ew, (w, u, mu[0], mu[1])
+        w, u, p, mu, ew, _ = _rows(dt, ds, Jw, m, kw, kv, dgv, (1.0 / ds) * (dgv - kv), omega)
+        return (ew, (w, u, mu[0], mu[1])), p
 
-    def rows_at(omega):
-        return outputs(omega, *data)[0]
-
-    _, d_rows = jax.jvp(lambda *d: outputs(omega, *d)[0], data, d_data)
-    columns = [jax.jvp(rows_at, (omega,), (jnp.zeros_like(omega).at[k].set(1.0),))[1]
-               for k in range(3)]
-    d_omega = -_solve3(jnp.stack(columns, axis=1), d_rows)
-    _, (_, d_out) = jax.jvp(outputs, (omega, *data), (d_omega, *d_data))
+    (_, p), ((d_rows, d_from_data), _) = jax.jvp(lambda *d: outputs(omega, *d), data, d_data)
+    jacobian = ds * _rotational_jacobian(dt, Jw, m, omega, p, True)
+    d_omega = -_solve3(jacobian, d_rows)
+    _, ((_, d_from_omega), _) = jax.jvp(lambda o: outputs(o, *data), (omega,), (d_omega,))
+    d_out = jax.tree_util.tree_map(jnp.add, d_from_data, d_from_omega)
     ok, rel, its = out[5:]
     flat = np.zeros(ok.shape, dtype=jax.dtypes.float0)
     return out, (d_omega, *d_out, flat, jnp.zeros_like(rel),
