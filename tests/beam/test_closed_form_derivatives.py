@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from msvi.models.beam import closed_form
-from msvi.models.beam.closed_form import _rotational_jacobian, _rows, rows
+from msvi.models.beam.closed_form import _rotational_jacobian, _rows, entries, rows
 
 # a rubber beam of 1 cm square section, 40 elements of 2 cm, a time step of 1e-3 s: large
 # enough that Δt |ω| is not small (the p-dependence of the rows then matters)
@@ -51,8 +51,9 @@ def test_the_closed_form_jacobian_is_the_derivative_of_the_rotational_rows(seed)
 
 
 def test_rows_are_the_components_and_differentiate_like_indexing():
-    """The values of :func:`rows` are the indexed components; its tangent and cotangent are
-    those of indexing (the same numbers, gathered by one ``stack``), for rows and columns."""
+    """The values of :func:`rows` (and :func:`entries`) are the indexed components; their
+    tangents and cotangents are those of indexing (the same numbers, gathered by one
+    ``stack``), for rows, columns and entries."""
     rng = np.random.default_rng(3)
     a = jnp.asarray(rng.normal(size=(3, 5)))
     M = jnp.asarray(rng.normal(size=(3, 3, 5)))
@@ -60,15 +61,18 @@ def test_rows_are_the_components_and_differentiate_like_indexing():
     def by_rows(a, M):
         a0, a1, a2 = rows(a)
         c0, c1, c2 = rows(M, axis=1)
-        return jnp.sum(a0 * a1 * c0 + a2 * c1 * a0 + jnp.sin(c2) * a1)
+        e = entries(M)
+        return jnp.sum(a0 * a1 * c0 + a2 * c1 * a0 + jnp.sin(c2) * a1 + e[2][1] * e[0][2] ** 2)
 
     def by_index(a, M):
         return jnp.sum(a[0] * a[1] * M[:, 0] + a[2] * M[:, 1] * a[0]
-                       + jnp.sin(M[:, 2]) * a[1])
+                       + jnp.sin(M[:, 2]) * a[1] + M[2, 1] * M[0, 2] ** 2)
 
     for k in range(3):
         np.testing.assert_array_equal(rows(a)[k], a[k])
         np.testing.assert_array_equal(rows(M, axis=1)[k], M[:, k])
+        for i in range(3):
+            np.testing.assert_array_equal(entries(M)[k][i], M[k, i])
     g_rows = jax.grad(by_rows, argnums=(0, 1))(a, M)
     g_index = jax.grad(by_index, argnums=(0, 1))(a, M)
     for x, y in zip(g_rows, g_index, strict=True):
