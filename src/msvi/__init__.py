@@ -9,7 +9,7 @@ import jax as _jax
 _jax.config.update("jax_enable_x64", True)
 
 from . import equations, models, quadrature  # noqa: E402
-from .errors import NewtonError, SingularJacobianError  # noqa: E402
+from .errors import NewtonError, SingularJacobianError, SubstepWarning  # noqa: E402
 from .flows import Evolution, space_flow, time_flow  # noqa: E402
 from .grid import RECTANGLE, TRIANGLE, Cell, Grid  # noqa: E402
 from .lagrangian import DiscreteLagrangian  # noqa: E402
@@ -39,6 +39,7 @@ __all__ = [
     "Prescribed",
     "SingularJacobianError",
     "Solution",
+    "SubstepWarning",
     "discretize",
     "equations",
     "models",

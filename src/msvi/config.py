@@ -116,11 +116,15 @@ class BeamMarchTable(MarchTable):
     (:class:`msvi.models.beam.cayley_step.CayleyBeamStep`) or trapezoidal rectangles
     (:class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`), the same
     equations, several times faster; ``"generic"`` for the Newton solve with automatic
-    differentiation."""
+    differentiation. ``max_halvings``: how often a failed step of the time march on
+    rectangle cells is halved before the run is reported as failed (default: 3 on the
+    midpoint and time-midpoint cells, 0 on the trapezoidal;
+    :func:`msvi.lie.rectangle_marching.rectangle_time_stepping`)."""
 
     direction: Literal["time", "space", "static"] = "time"
     local_solve: Literal["generic", "closed-form"] = "generic"
     load_steps: Annotated[int, Field(ge=1, le=10_000)] = 1
+    max_halvings: Annotated[int, Field(ge=0, le=10)] | None = None
 
 
 class MaterialTable(_Table):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["NewtonError", "SingularJacobianError", "march_failure"]
+__all__ = ["NewtonError", "SingularJacobianError", "SubstepWarning", "march_failure"]
 
 
 class NewtonError(RuntimeError):
@@ -29,14 +29,16 @@ class NewtonError(RuntimeError):
 
 
 def march_failure(node: tuple[int, int], residual: float, iterations: int, rtol: float,
-                  level_name: str, phi: np.ndarray, kept: str | None = None) -> NewtonError:
+                  level_name: str, phi: np.ndarray, kept: str | None = None,
+                  note: str = "") -> NewtonError:
     """The error of a march whose local solve at ``node`` failed; ``phi`` holds the levels
-    (slices) computed before the failed step, ``0..`` unless ``kept`` says which they are."""
+    (slices) computed before the failed step, ``0..`` unless ``kept`` says which they are;
+    ``note``: what else was tried (appended to the first clause)."""
     if kept is None:
         kept = f"{level_name}s 0..{phi.shape[0] - 1}"
     return NewtonError(
         f"Newton failed at node (j, a) = {node} after {iterations} iterations: relative "
-        f"residual {residual:.3e} > rtol = {rtol:g}; {kept} are kept in .phi",
+        f"residual {residual:.3e} > rtol = {rtol:g}{note}; {kept} are kept in .phi",
         node=node, residual=residual, iterations=iterations, phi=phi)
 
 
@@ -49,3 +51,9 @@ class SingularJacobianError(NewtonError):
     def __init__(self, message: str, *, condition: float, **kwargs):
         super().__init__(message, **kwargs)
         self.condition = condition
+
+
+class SubstepWarning(RuntimeWarning):
+    """A march retook some steps in parts of its step because their local solve failed at the
+    full step, and then converged (the steps and their parts are in the solution's
+    ``info["substeps"]``)."""

@@ -242,6 +242,16 @@ def _beam_figures(beam, solution) -> dict:
     # the energy's variation relative to the magnitudes of its terms (the energy itself can
     # be zero: a cantilever released from rest at the height of zero potential)
     E, E_scale = energy_and_scale(beam, grid, g, space=space)
+    split = {}
+    parts = solution.info.get("substeps")
+    if parts is not None and not space:
+        # a strip taken in parts is evaluated at the full step, which the march did not take:
+        # its J_L^+ and E_L are left out of the figures (the parts are reported instead)
+        whole = np.asarray(parts) == 1
+        if whole.any():
+            J, E = J[whole[: len(J)]], np.asarray(E)[whole[: len(E)]]
+        split = {"steps_taken_in_parts": int((~whole).sum()),
+                 "most_parts_of_a_step": int(np.max(parts))}
     return {
         "momentum_map": "J_N" if space else "J_L",
         "momentum_map_drift": float(np.abs(J - J[0]).max() / np.abs(Js).max()),
@@ -250,6 +260,7 @@ def _beam_figures(beam, solution) -> dict:
         "noether_residual": float(np.abs(np.asarray(value)).max()
                                   / np.abs(np.asarray(scale)).max()),
         "largest_strain": strain_range(beam, grid, g),
+        **split,
     }
 
 
@@ -306,9 +317,13 @@ class _Chunks:
             res = state.residual[self.done:]
             its = state.iterations[self.done:]
             now = time.perf_counter()
+            parts = getattr(state, "substeps", None)
+            split = 0 if parts is None else int((np.asarray(parts)[lo:] > 1).sum())
             self.log(f"steps {lo}..{steps}: largest relative residual "
                      f"{res.max() if res.size else 0.0:.2e}, Newton iterations "
-                     f"{its.max() if its.size else 0}, {now - self.clock:.2f} s")
+                     f"{its.max() if its.size else 0}"
+                     + (f", {split} taken in parts" if split else "")
+                     + f", {now - self.clock:.2f} s")
             self.clock = now
         self.bar.update(steps - self.done)
         self.done = steps

@@ -69,6 +69,7 @@ BEAM_KEYS = {
     ("section", "side"): st.sampled_from([0.01, 1e-300, 1e308, 0.0, "0.01"]),
     ("material", "nu"): st.sampled_from([0.3, 0.5, 0.7, -1.0, "0.3"]),
     ("march", "local_solve"): st.sampled_from(["generic", "closed-form", "fast"]),
+    ("march", "max_halvings"): st.sampled_from([0, 3, -1, 11, 2.5]),
     (None, "quadrature"): st.sampled_from(["triangle", "trapezoidal", "midpoint"]),
 }
 

@@ -222,7 +222,9 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
     * ``J_L`` (cell_time, twist) and ``J_N`` (segment, twist), the momentum maps (4.16), and
       ``J_L_scale``, ``J_N_scale``, the sums of the magnitudes of their terms (the scale of
       their round-off);
-    * ``newton_residual``, ``newton_iterations`` per march step.
+    * ``newton_residual``, ``newton_iterations`` per march step;
+    * ``substeps`` (cell_time), where the march retook failed steps in parts (the implicit
+      rectangle cells, ``max_halvings``): the parts of each step.
 
     A beam on rectangle cells (``beam.quadrature`` ``"trapezoidal"``, ``"midpoint"`` or
     ``"time-midpoint"``, :mod:`msvi.lie.rectangle`) has the same variables on the same
@@ -355,6 +357,12 @@ def beam_dataset(beam, solution, config: dict | None = None) -> xr.Dataset:
                        "long_name": "sum of the magnitudes of the terms of J_N"}),
         **step_data,
     }
+    if "substeps" in solution.info:
+        data["substeps"] = (("cell_time",), np.asarray(solution.info["substeps"], np.int64),
+                            {"units": "1", "long_name": "parts the step from t_j to t_j+1 was "
+                             "taken in: 1, or more where its level solve failed at the full "
+                             "step and was retaken in parts (E_L, J_L of such a strip are "
+                             "evaluated at the full step, which the march did not take)"})
     attrs = {
         "title": f"msvi beam solution ({solution.method})",
         "msvi_kind": BEAM_KIND,

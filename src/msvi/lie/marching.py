@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import NewtonError
 from ..grid import Grid
 from ..solvers import driver
-from ..solvers._validate import check_group_march, check_save_every
+from ..solvers._validate import check_group_march, check_max_halvings, check_save_every
 from ..solvers.boundary import Natural, as_condition
 from .march_state import MarchState
 from ..solvers.solution import Solution
@@ -53,7 +53,8 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
                       right="natural", rtol: float = 1e-12, max_iter: int = 25,
                       chunk: int = 256, on_chunk=None,
                       resume: MarchState | None = None, closed_form: bool = False,
-                      save_every: int = 1, forcing: Forcing | None = None) -> Solution:
+                      save_every: int = 1, forcing: Forcing | None = None,
+                      max_halvings: int | None = None) -> Solution:
     """March (4.7) in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` for (4.8) or prescribed group elements (constant,
@@ -97,6 +98,11 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
     ``forcing``: external and dissipative nodal forces (a :class:`~msvi.lie.forcing.Forcing`,
     e.g. a beam's :class:`~msvi.models.beam.loads.BeamLoads`), entered by the discrete
     Lagrange–d'Alembert principle (:mod:`msvi.lie.forcing`); on every cell.
+
+    ``max_halvings``: on rectangles, how often a step whose level solve fails is halved
+    before the march stops (:func:`~msvi.lie.rectangle_marching.rectangle_time_stepping`;
+    by default 3 on the implicit midpoint cells); the triangle march takes ``None`` or ``0``
+    only (its steps are not retaken in parts).
     """
     if forcing is not None and not isinstance(forcing, Forcing):
         raise ValueError(f"forcing must be a msvi.lie.forcing.Forcing or None, got "
@@ -111,12 +117,17 @@ def lie_time_stepping(lagrangian: LieLagrangian, grid: Grid, g0, g1, *, left="na
                          f"closed_form_step (the beam's triangle and trapezoidal cells with the "
                          f"Cayley map have one); use closed_form=False")
     save_every = check_save_every(save_every, on_chunk, resume)
+    if not isinstance(lagrangian, LieRectangleLagrangian) \
+            and check_max_halvings(max_halvings, 0) > 0:
+        raise ValueError(f"max_halvings={max_halvings}: the triangle march does not retake a "
+                         f"failed step in parts (the rectangle marches do); use a smaller dt")
     if isinstance(lagrangian, LieRectangleLagrangian):
         extra = {} if resume is None else {"resume": resume}
         return rectangle_time_stepping(lagrangian, grid, g0, g1, left=left, right=right,
                                        rtol=rtol, max_iter=max_iter, chunk=chunk,
                                        on_chunk=on_chunk, closed_form=closed_form,
-                                       forcing=forcing, save_every=save_every, **extra)
+                                       forcing=forcing, save_every=save_every,
+                                       max_halvings=max_halvings, **extra)
     if save_every > 1:
         out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"),
                      as_condition(right, "a=A"), rtol, max_iter, chunk, "level",

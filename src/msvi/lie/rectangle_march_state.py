@@ -31,11 +31,14 @@ class RectangleMarchState(MarchState):
     ``direction``: ``"time"`` or ``"space"`` (a space march's state is that of the
     transposed march: ``level`` is the slice ``a`` reached, ``g`` is indexed ``[a, j]``).
     ``resume=state`` continues the march with the very operations an uninterrupted run
-    performs, so it ends bit for bit where that run ends.
+    performs, so it ends bit for bit where that run ends. ``substeps``: ``(level,)``, the
+    parts each step was taken in (``1``, or more where a failed level solve was retaken in
+    parts: the march's ``max_halvings``); ``None`` for a march without that fallback.
     """
 
     quadrature: str = "trapezoidal"
     direction: str = "time"
+    substeps: np.ndarray | None = None
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Named arrays (``numpy.savez``), with ``cell = "rectangle"``; inverse of
@@ -44,6 +47,7 @@ class RectangleMarchState(MarchState):
                 "residual": self.residual, "iterations": self.iterations,
                 "cell": np.asarray("rectangle"), "quadrature": np.asarray(self.quadrature),
                 "direction": np.asarray(self.direction),
+                **({} if self.substeps is None else {"substeps": self.substeps}),
                 **{k: v for k, v in zip(_CARRIED, self.carried, strict=True)}}
 
     @classmethod
@@ -54,7 +58,8 @@ class RectangleMarchState(MarchState):
             return cls(int(arrays["level"]), np.asarray(arrays["g"]), np.asarray(arrays["xi"]),
                        np.asarray(arrays["residual"]), np.asarray(arrays["iterations"]),
                        tuple(np.asarray(arrays[k]) for k in _CARRIED),
-                       str(arrays["quadrature"]), str(arrays["direction"]))
+                       str(arrays["quadrature"]), str(arrays["direction"]),
+                       np.asarray(arrays["substeps"]) if "substeps" in arrays else None)
         except KeyError as exc:
             raise ValueError(f"not a rectangle march state: the array {exc.args[0]!r} is "
                              f"missing") from None
@@ -79,5 +84,10 @@ def check_rectangle_resume(state, lag: LieRectangleLagrangian, grid: Grid, direc
     check_resume_arrays(state, grid, n, (A + 1, d),
                         dict(zip(_CARRIED, [(A + 1, n, n), (A + 1, d), (A + 1, d), (A + 1, d)],
                                  strict=True)))
+    if state.substeps is not None:
+        parts = np.asarray(state.substeps)
+        if parts.shape != (state.level,) or not np.all(parts >= 1):
+            raise ValueError(f"resume: substeps must be {state.level} counts >= 1 (one per "
+                             f"step), got shape {parts.shape}")
     if not (np.array_equal(state.g[0], g0) and np.array_equal(state.g[1], g1)):
         raise ValueError("resume: the state's first two levels differ from g0, g1")

@@ -15,14 +15,16 @@ with the largest residual and keeping the levels (slices) computed before the fa
 
 from __future__ import annotations
 
+import warnings
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import NewtonError
+from ..errors import NewtonError, SubstepWarning
 from ..grid import Grid
 from ..solvers import driver
-from ..solvers._validate import check_group_march, check_save_every
+from ..solvers._validate import check_group_march, check_max_halvings, check_save_every
 from ..solvers.boundary import Natural, as_condition
 from ..solvers.solution import Solution
 from .march_data import check_march_data, side_values
@@ -30,14 +32,26 @@ from .rectangle import LieRectangleLagrangian
 from .rectangle_march_state import RectangleMarchState
 from .rectangle_step import RectanglePlan, stepper_for
 
-__all__ = ["RectangleMarchState", "evolve", "flow", "rectangle_space_stepping",
-           "rectangle_time_evolution", "rectangle_time_stepping"]
+__all__ = ["IMPLICIT_HALVINGS", "RectangleMarchState", "evolve", "flow",
+           "rectangle_space_stepping", "rectangle_time_evolution", "rectangle_time_stepping"]
+
+#: the default ``max_halvings`` of a time march of the implicit cells (``"midpoint"``,
+#: ``"time-midpoint"``): a failed level solve is retaken in up to 8 parts
+IMPLICIT_HALVINGS = 3
+
+
+def default_halvings(lag: LieRectangleLagrangian) -> int:
+    """``IMPLICIT_HALVINGS`` for the implicit cells, ``0`` for the trapezoidal (explicit in
+    the stiffness: its failures are those of a step above the CFL bound, which a smaller step
+    for the whole march cures, not one step taken in parts)."""
+    return IMPLICIT_HALVINGS if lag.quadrature in ("midpoint", "time-midpoint") else 0
 
 
 def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, max_iter, chunk,
            level_name: str, node_of=lambda j, a: (j, a), on_chunk=None,
            resume: RectangleMarchState | None = None, direction: str = "time",
-           closed_form: bool = False, forcing=None, save_every: int = 1) -> driver.History:
+           closed_form: bool = False, forcing=None, save_every: int = 1,
+           max_halvings: int = 0) -> driver.History:
     """The checked data, the plan and the driver's march."""
     g0, g1 = check_march_data(lag, grid, g0, g1, level_name)
     plan = RectanglePlan(lag, grid, isinstance(left, Natural), isinstance(right, Natural),
@@ -46,7 +60,7 @@ def _march(lag: LieRectangleLagrangian, grid: Grid, g0, g1, left, right, rtol, m
              jnp.asarray(side_values(lag, grid, right, "last")))
     return driver.march(stepper_for(plan, direction), plan, g0, g1, sides, chunk=chunk,
                         node_of=node_of, level_name=level_name, on_chunk=on_chunk,
-                        resume=resume, save_every=save_every)
+                        resume=resume, save_every=save_every, max_halvings=max_halvings)
 
 
 def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,
@@ -54,7 +68,7 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
                             max_iter: int = 25, chunk: int = 256, on_chunk=None,
                             resume: RectangleMarchState | None = None,
                             closed_form: bool = False, forcing=None,
-                            save_every: int = 1) -> Solution:
+                            save_every: int = 1, max_halvings: int | None = None) -> Solution:
     """March the rectangle DCEL in time from the levels ``g^0, g^1`` (each ``(A+1, n, n)``).
 
     ``left``, ``right``: ``"natural"`` (zero traction of the rectangle) or prescribed group
@@ -79,10 +93,24 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
     ``save_every=s > 1``: keep only the levels ``j = 0, s, 2s, ..., N`` (``N`` always), bit
     for bit those of the full history (the driver's :func:`~msvi.solvers.driver.march`):
     ``info["levels"]`` the indices kept, ``info["xi"]`` the velocities ``(M-1, A+1, dim)``
-    of the kept ``j < N``; not with ``on_chunk`` or ``resume``."""
+    of the kept ``j < N``; not with ``on_chunk`` or ``resume``.
+
+    ``max_halvings=m``: a step whose level solve fails is retaken in ``2, 4, ..., 2^m`` equal
+    parts (:meth:`RectangleStepper.refined_step
+    <msvi.lie.rectangle_step.RectangleStepper.refined_step>`; prescribed sides between two
+    levels from :func:`~msvi.lie.rectangle_step.refined_part`), and only a step that fails in
+    ``2^m`` parts raises the :class:`~msvi.NewtonError` (which says so). Default
+    (``None``): :data:`IMPLICIT_HALVINGS` on the midpoint and time-midpoint cells, ``0`` on
+    the trapezoidal cells. With ``m > 0``, ``info["substeps"]`` ``(N,)`` holds the parts of
+    every step (``1`` where none was split) and a :class:`~msvi.errors.SubstepWarning` names
+    the steps split; at a split step ``j``, ``info["xi"][j]`` is the velocity of the whole
+    step (``g^{j+1} = g^j τ(Δt ξ^j)``, as elsewhere), and a diagnostic that evaluates the
+    cells of strip ``j`` at the step ``Δt`` (``J_L^+``, the energy of that strip) describes a
+    strip the march did not take: read it at the levels whose strip was not split."""
     g0, g1 = check_group_march(lagrangian, (LieRectangleLagrangian,), grid, g0, g1, rtol=rtol,
                                max_iter=max_iter, chunk=chunk, on_chunk=on_chunk)
     save_every = check_save_every(save_every, on_chunk, resume)
+    max_halvings = check_max_halvings(max_halvings, default_halvings(lagrangian))
     if closed_form and getattr(lagrangian, "closed_form_step", None) is None:
         raise ValueError(f"closed_form=True: the density {lagrangian.name!r} has no "
                          f"closed_form_step (the beam's trapezoidal rectangles with the Cayley "
@@ -90,12 +118,28 @@ def rectangle_time_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, 
     out = _march(lagrangian, grid, g0, g1, as_condition(left, "a=0"), as_condition(right, "a=A"),
                  rtol, max_iter, chunk, "level", on_chunk=on_chunk, resume=resume,
                  direction="time", closed_form=closed_form, forcing=forcing,
-                 save_every=save_every)
+                 save_every=save_every, max_halvings=max_halvings)
     info = {"xi": out.rates}
     if save_every > 1:
         info.update(levels=out.levels, save_every=save_every)
+    if out.substeps is not None:
+        info["substeps"] = out.substeps
+        warn_substeps(out.substeps, grid)
     return Solution(out.field, grid, f"lie time stepping ({lagrangian.quadrature} rectangles)",
                     out.residual, out.iterations, info=info)
+
+
+def warn_substeps(substeps, grid: Grid) -> None:
+    """A :class:`~msvi.errors.SubstepWarning` naming the steps taken in parts, if any."""
+    split = np.flatnonzero(np.asarray(substeps) > 1)
+    if split.size == 0:
+        return
+    shown = ", ".join(f"{int(j)} ({int(substeps[j])} parts)" for j in split[:5])
+    more = f" and {split.size - 5} more" if split.size > 5 else ""
+    warnings.warn(SubstepWarning(
+        f"the level solve failed at {split.size} of {grid.N - 1} steps, which were retaken in "
+        f"parts of the step dt = {float(grid.dt):g} and then converged: steps {shown}{more} "
+        f"(info['substeps'])"), stacklevel=3)
 
 
 def rectangle_space_stepping(lagrangian: LieRectangleLagrangian, grid: Grid, g0, g1, *,

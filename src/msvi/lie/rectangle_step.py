@@ -49,6 +49,7 @@ The loop is the driver's (:mod:`msvi.solvers.driver`); the marches are
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import NamedTuple
 
 import jax
@@ -72,7 +73,7 @@ from .rectangle_march_state import RectangleMarchState, check_rectangle_resume
 from .triangle_step import orthonormalize
 
 __all__ = ["ClosedFormRectangleStepper", "RectanglePlan", "RectangleState", "RectangleStepper",
-           "forced_state", "generic_step", "stepper_for"]
+           "forced_state", "generic_step", "refined_part", "stepper_for"]
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -487,10 +488,31 @@ class RectangleStepper(Stepper):
         the levels, at the velocities ``rate`` the march solved for."""
         return _initial_state(plan, before, last)._replace(xi_prev=rate)
 
-    def checkpoint(self, plan, level, field, rates, residual, iterations, state):
+    def checkpoint(self, plan, level, field, rates, residual, iterations, state,
+                   substeps=None):
         return RectangleMarchState(level, field, rates, residual, iterations,
                                    tuple(np.asarray(x) for x in state),
-                                   plan.lagrangian.quadrature, self.direction)
+                                   plan.lagrangian.quadrature, self.direction,
+                                   None if substeps is None else np.asarray(substeps))
+
+    def refined_step(self, plan, state, j, sides, parts: int) -> Step:
+        """Step ``j`` as ``parts`` steps of ``h = Δt/parts`` (the driver's fallback for a
+        failed level solve, :func:`refined_part`): each part solves the rows of its level
+        with the partials of the part below, so the rows still telescope and the momentum
+        maps of an invariant density are conserved through the step. ``rate``: the
+        velocities of the whole step, ``τ^{-1}((g^j)^{-1} g^{j+1})/Δt``; ``converged`` and
+        ``residual``: the worst over the parts (it stops at the first part that fails)."""
+        current, ok, rel, its = state, None, None, 0
+        for i in range(parts):
+            step = refined_part(self, plan, current, j, sides, float(parts), float(i))
+            ok = step.converged if ok is None else ok & step.converged
+            rel = step.residual if rel is None else jnp.maximum(rel, step.residual)
+            its += int(step.iterations)
+            if not bool(jnp.all(step.converged)):
+                break
+            current = step.state
+        rate = _whole_rate(plan, state.g, current.g)
+        return Step(current, ok, rel, jnp.asarray(its), rate=rate)
 
     def check_resume(self, plan, resume, first, second) -> None:
         check_rectangle_resume(resume, plan.lagrangian, plan.grid, self.direction, first,
@@ -536,6 +558,41 @@ class ClosedFormRectangleStepper(RectangleStepper):
 
     def step(self, plan, state, j, sides, carry=None, first=True) -> Step:
         return plan.lagrangian.closed_form_step(plan, forced_state(plan, state, j), j, *sides)
+
+
+def _between(lag, b0, b1, theta):
+    """``b0 τ(θ τ^{-1}(b0^{-1} b1))``: the element a fraction ``θ`` of the way from ``b0`` to
+    ``b1`` along the retraction's curve (exact for a constant ``b``; second order for a
+    smooth prescribed motion, as the midpoint cells)."""
+    group, tau = lag.group, lag.retraction
+    return group.compose(b0, tau.tau(theta * tau.tau_inv(group.compose(group.inverse(b0), b1))))
+
+
+@jax.jit
+def _whole_rate(plan: RectanglePlan, g_low, g_high):
+    return relative_rates(plan.lagrangian, g_low, g_high, plan.grid.dt)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def refined_part(stepper: RectangleStepper, plan: RectanglePlan, state: RectangleState, j,
+                 sides, parts, i) -> Step:
+    """Part ``i`` of step ``j`` taken in ``parts`` parts: the stepper's step on the grid of
+    step ``h = Δt/parts`` starting at ``t_j + i h`` (so a load of time is evaluated at the
+    part's own time), with the prescribed sides at ``t_j + (i+1) h`` from :func:`_between`
+    the levels ``j, j+1`` of the side data. Compiled once: ``parts``, ``i`` and the steps
+    are data."""
+    grid = plan.grid
+    h = grid.dt / parts
+    sub = dataclasses.replace(plan, grid=dataclasses.replace(
+        grid, dt=h, t0=grid.t0 + j * grid.dt + i * h))
+    lag = plan.lagrangian
+    theta = (i + 1.0) / parts
+    # the last part ends on the prescribed element itself
+    left, right = (v.at[1].set(jnp.where(i + 1.0 == parts, v[j + 1],
+                                         _between(lag, v[j], v[j + 1], theta)))
+                   for v in sides)
+    return stepper.step(sub, state, 0, (left, right), stepper.chunk_carry(sub, state, 0),
+                        True)
 
 
 def stepper_for(plan: RectanglePlan, direction: str = "time") -> RectangleStepper:

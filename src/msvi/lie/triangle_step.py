@@ -260,7 +260,8 @@ class TriangleStepper(Stepper):
     def level(self, state):
         return state.g_cur
 
-    def checkpoint(self, plan, level, field, rates, residual, iterations, state):
+    def checkpoint(self, plan, level, field, rates, residual, iterations, state,
+                   substeps=None):
         """A :class:`~msvi.lie.march_state.MarchState`: the levels, the velocities, the
         per-step tests and the state (as the chunk left it)."""
         return MarchState(level, field, rates, residual, iterations,

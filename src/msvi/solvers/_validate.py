@@ -157,6 +157,22 @@ def check_save_every(save_every: object, on_chunk: object = None, resume: object
     return int(save_every)
 
 
+#: the most halvings of a failed step (2^10 = 1024 parts)
+MOST_HALVINGS = 10
+
+
+def check_max_halvings(max_halvings: object, default: int) -> int:
+    """``max_halvings``: ``None`` (``default``) or an integer ``0..MOST_HALVINGS``."""
+    if max_halvings is None:
+        return default
+    if isinstance(max_halvings, bool) or not isinstance(max_halvings, (int, np.integer)) \
+            or not 0 <= max_halvings <= MOST_HALVINGS:
+        raise ValueError(f"max_halvings must be an integer in 0..{MOST_HALVINGS} (a failed "
+                         f"step is retaken in up to 2**max_halvings parts), got "
+                         f"{max_halvings!r}")
+    return int(max_halvings)
+
+
 def check_instance(value: object, kinds: tuple[type, ...], name: str) -> None:
     if not isinstance(value, kinds):
         expected = " or ".join(k.__name__ for k in kinds)

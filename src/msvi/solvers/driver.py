@@ -15,6 +15,11 @@ and owns what every march shares:
   the failure path only: a per-step argmax costs as much as a step on the CPU), and
   :class:`~msvi.errors.NewtonError` names the node ``(j, a)`` of the worst failed equation
   and its residual and keeps every level computed before the failed step;
+* **a failed step retaken in parts** (``max_halvings``): the failed chunk is run again up to
+  that step to get its state exactly (:func:`_chunk_states`), and the stepper's
+  :meth:`~msvi.solvers.stepper.Stepper.refined_step` takes it in 2, 4, ... parts; the first
+  that converges is kept and reported (``History.substeps``), and the next chunk starts at
+  the level it reached;
 * **progress and checkpoints**: ``on_chunk`` receives the stepper's
   :meth:`~msvi.solvers.stepper.Stepper.checkpoint` after each chunk, and ``resume=state``
   continues a march from one with the very operations of the uninterrupted run (bit for
@@ -48,13 +53,16 @@ class History(NamedTuple):
     or those of ``levels`` with ``save_every``); ``rates`` ``(M-1, ...)`` the rates of the
     steps of the kept levels ``j < N`` (``None`` for a stepper without rates); ``residual``,
     ``iterations`` ``(N-1,)`` per step; ``levels``: the indices ``j`` kept (``None`` when all
-    are)."""
+    are); ``substeps``: ``(N,)``, the parts each step ``j`` was taken in (``1``, or a power
+    of two where the fallback of ``max_halvings`` split it; ``None`` without the
+    fallback)."""
 
     field: np.ndarray
     rates: np.ndarray | None
     residual: np.ndarray
     iterations: np.ndarray
     levels: np.ndarray | None = None
+    substeps: np.ndarray | None = None
 
 
 def compiled(fun, *, plan_at: int = 1):
@@ -110,6 +118,53 @@ def _chunk_tests(stepper: Stepper, plan, state, js, sides):
         return (s.state, s.carry), (s.converged, s.residual)
 
     return jax.lax.scan(body, (state, carry), js)[1]
+
+
+@compiled
+def _chunk_states(stepper: Stepper, plan, state, js, sides):
+    """The state before every step of a chunk (the fallback's path, after a failure)."""
+    carry = stepper.chunk_carry(plan, state, js[0])
+
+    def body(c, j):
+        state, carry = c
+        s = stepper.step(plan, state, j, sides, carry, j == js[0])
+        return (s.state, s.carry), state
+
+    return jax.lax.scan(body, (state, carry), js)[1]
+
+
+class _Refined(NamedTuple):
+    """A failed step retaken in ``parts`` parts: the state at the level before it and the
+    :class:`~msvi.solvers.stepper.Step` of its parts (``None`` if they failed too)."""
+
+    before: object
+    step: object
+    parts: int
+    tried: tuple
+
+
+def _refine(stepper: Stepper, plan, begin, js, sides, k: int, max_halvings: int) -> _Refined:
+    """Step ``js[k]`` of the chunk that began in ``begin``, whose equations failed, retaken
+    in ``2, 4, ..., 2^max_halvings`` parts until one passes (the fallback of :func:`march`).
+    """
+    before = jax.tree_util.tree_map(lambda x: x[k], _chunk_states(stepper, plan, begin, js,
+                                                                  sides))
+    tried = []
+    for h in range(1, max_halvings + 1):
+        parts = 2 ** h
+        step = stepper.refined_step(plan, before, int(js[k]), sides, parts)
+        if step is None:
+            break
+        tried.append(parts)
+        if bool(np.all(np.asarray(step.converged))):
+            return _Refined(before, step, parts, tuple(tried))
+    return _Refined(before, None, 0, tuple(tried))
+
+
+def _tried(refined: _Refined | None) -> str:
+    if refined is None or not refined.tried:
+        return ""
+    return f"; taken again in {', '.join(str(p) for p in refined.tried)} parts, it failed too"
 
 
 def _failed_node(stepper, plan, begin, js, sides, k: int) -> int:
@@ -172,7 +227,7 @@ def _kept_levels(levels) -> str:
 
 def march(stepper: Stepper, plan, first, second, sides, *, chunk: int,
           node_of=lambda j, a: (j, a), level_name: str = "level", on_chunk=None,
-          resume=None, save_every: int = 1) -> History:
+          resume=None, save_every: int = 1, max_halvings: int = 0) -> History:
     """Run ``stepper`` over ``plan.grid.N`` steps from the levels ``first``, ``second``
     (``(A+1, ...)``, checked by the caller) with the side values ``sides`` (module
     docstring).
@@ -186,25 +241,34 @@ def march(stepper: Stepper, plan, first, second, sides, *, chunk: int,
     ``xi``, the per-step ``residual`` and ``iterations`` and the stepper's state ``carried``
     (:meth:`~msvi.solvers.stepper.Stepper.restored`). ``save_every = s``
     keeps the levels ``0, s, 2s, ..., N`` only (not with ``on_chunk`` or ``resume``, whose
-    reports hold the whole history)."""
+    reports hold the whole history).
+
+    ``max_halvings = m > 0``: a step whose equations fail is taken again in ``2, 4, ...,
+    2^m`` equal parts (the stepper's :meth:`~msvi.solvers.stepper.Stepper.refined_step`),
+    the first that passes is kept and the march goes on at ``Δt`` from the level it
+    reaches; the parts of every step are reported (``History.substeps``, and in the
+    checkpoints). Only a step that fails in ``2^m`` parts too stops the march (the error
+    says so). ``m = 0``: no fallback."""
+    max_halvings = int(max_halvings)
     if save_every > 1:
         if on_chunk is not None or resume is not None:
             raise ValueError(f"save_every={save_every}: on_chunk and resume need every level "
                              f"(their states hold the whole history); use save_every=1")
         return _march_saving(stepper, plan, first, second, sides, chunk, int(save_every),
-                             node_of, level_name)
+                             node_of, level_name, max_halvings)
     N = plan.grid.N
     first, second = np.asarray(first), np.asarray(second)
     field = np.empty((N + 1, *first.shape))
     field[0], field[1] = first, second
     residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
+    substeps = np.ones(N, dtype=np.int64) if max_halvings > 0 else None
     state, rate0 = _init(stepper, plan, jnp.asarray(first), jnp.asarray(second))
     rates = None
     if rate0 is not None:
         rates = np.empty((N, *rate0.shape))
         rates[0] = rate0
     chunk = max(1, min(int(chunk), N - 1))
-    start_step = 1
+    start = 1
     if resume is not None:
         stepper.check_resume(plan, resume, first, second)
         level = resume.level
@@ -212,9 +276,11 @@ def march(stepper: Stepper, plan, first, second, sides, *, chunk: int,
         if rates is not None:
             rates[:level] = resume.xi
         residual[: level - 1], iterations[: level - 1] = resume.residual, resume.iterations
+        if substeps is not None and getattr(resume, "substeps", None) is not None:
+            substeps[:level] = resume.substeps
         state = stepper.restored(resume.carried)
-        start_step = level
-    for start in range(start_step, N, chunk):
+        start = level
+    while start < N:
         begin = state
         js = np.arange(start, start + chunk)
         state, out = run_chunk(stepper, plan, state, js, sides)
@@ -233,32 +299,50 @@ def march(stepper: Stepper, plan, first, second, sides, *, chunk: int,
         iterations[start - 1 : start - 1 + good] = its[:good]
         if failed.size:
             j = start + good
-            a = _failed_node(stepper, plan, begin, js, sides, good)
-            raise march_failure(node_of(j, a), float(rel[good]), int(its[good]), plan.rtol,
-                                level_name, field[: j + 1].copy())
+            refined = (_refine(stepper, plan, begin, js, sides, good, max_halvings)
+                       if max_halvings > 0 else None)
+            if refined is None or refined.step is None:
+                a = _failed_node(stepper, plan, begin, js, sides, good)
+                raise march_failure(node_of(j, a), float(rel[good]), int(its[good]),
+                                    plan.rtol, level_name, field[: j + 1].copy(),
+                                    note=_tried(refined))
+            # the step retaken in parts: keep it and go on from level j + 1
+            step = refined.step
+            field[j + 1] = np.asarray(stepper.level(step.state))
+            if step.end is not None:
+                field[j, -1] = np.asarray(step.end)
+            if rates is not None:
+                rates[j] = np.asarray(step.rate)
+            residual[j - 1] = float(np.max(np.asarray(step.residual)))
+            iterations[j - 1] = int(step.iterations)
+            substeps[j] = refined.parts
+            state = step.state
+            count = good + 1
         level = start + count
-        if on_chunk is not None:
+        if on_chunk is not None:        # (after a step retaken in parts too: its state)
             carried = state
-            if count < chunk:   # the last chunk ran past N: the state of level N, rebuilt
+            if count < chunk and failed.size == 0:
+                # the last chunk ran past N: the state of level N, rebuilt
                 rebuilt = stepper.rebuilt(plan, jnp.asarray(field[level - 1]),
                                           jnp.asarray(field[level]),
                                           None if rates is None else
                                           jnp.asarray(rates[level - 1]))
                 carried = state if rebuilt is None else rebuilt
+            # (the parts of the steps go to a stepper with the fallback only)
+            parts = {} if substeps is None else {"substeps": substeps[:level].copy()}
             on_chunk(stepper.checkpoint(plan, level, field[: level + 1],
                                         None if rates is None else rates[:level],
                                         residual[: level - 1], iterations[: level - 1],
-                                        carried))
-        if count < chunk:
-            break
+                                        carried, **parts))
+        start = level
     last = stepper.last_node(plan, field[N - 1], field[N])
     if last is not None:
         field[N, -1] = last
-    return History(field, rates, residual, iterations)
+    return History(field, rates, residual, iterations, substeps=substeps)
 
 
 def _march_saving(stepper: Stepper, plan, first, second, sides, chunk: int, s: int,
-                  node_of, level_name: str) -> History:
+                  node_of, level_name: str, max_halvings: int = 0) -> History:
     """:func:`march` keeping the levels ``j = 0, s, 2s, ..., N`` only, with the rates of each
     kept ``j < N``. The steps are those of the full march (the same operations: the kept
     levels are the full march's, bit for bit); the other levels stay in the compiled loop."""
@@ -267,6 +351,7 @@ def _march_saving(stepper: Stepper, plan, first, second, sides, chunk: int, s: i
     levels = np.unique(np.append(np.arange(0, N + 1, s), N))
     field = np.empty((levels.size, *first.shape))
     residual, iterations = np.zeros(N - 1), np.zeros(N - 1, dtype=np.int64)
+    substeps = np.ones(N, dtype=np.int64) if max_halvings > 0 else None
     state, rate0 = _init(stepper, plan, jnp.asarray(first), jnp.asarray(second))
     rates = None
     if rate0 is not None:
@@ -275,7 +360,8 @@ def _march_saving(stepper: Stepper, plan, first, second, sides, chunk: int, s: i
     field[0] = first
     chunk = max(1, min(int(chunk), N - 1))
     slots = -(-chunk // s) + 1
-    for start in range(1, N, chunk):
+    start, level_n_from_state = 1, False
+    while start < N:
         js = np.arange(start, start + chunk)
         # level j < N is kept by step j (with its last node corrected by that step, as the
         # full history has it); level N by the step N of a last chunk that runs past N
@@ -304,18 +390,39 @@ def _march_saving(stepper: Stepper, plan, first, second, sides, chunk: int, s: i
             field[-1, -1] = np.asarray(last)
         if failed.size:
             j = start + good
-            a = _failed_node(stepper, plan, begin, js, sides, good)
-            kept = levels[levels < j]
-            raise march_failure(node_of(j, a), float(rel[good]), int(its[good]), plan.rtol,
-                                level_name, field[: kept.size].copy(),
-                                kept=f"the {level_name}s {_kept_levels(kept)} "
-                                     f"(save_every = {s})")
-        if count < chunk:
-            break
-    if (N - 1) % chunk == 0:
+            refined = (_refine(stepper, plan, begin, js, sides, good, max_halvings)
+                       if max_halvings > 0 else None)
+            if refined is None or refined.step is None:
+                a = _failed_node(stepper, plan, begin, js, sides, good)
+                kept = levels[levels < j]
+                raise march_failure(node_of(j, a), float(rel[good]), int(its[good]),
+                                    plan.rtol, level_name, field[: kept.size].copy(),
+                                    kept=f"the {level_name}s {_kept_levels(kept)} "
+                                         f"(save_every = {s})", note=_tried(refined))
+            # the step retaken in parts: its level j if kept (the failed step did not write
+            # it), level N if it is the last step, and the march goes on from level j + 1
+            step = refined.step
+            if j % s == 0:
+                row = int(np.searchsorted(levels, j))
+                field[row] = np.asarray(stepper.level(refined.before))
+                if step.end is not None:
+                    field[row, -1] = np.asarray(step.end)
+                if rates is not None:
+                    rates[row] = np.asarray(step.rate)
+            if j + 1 == N:
+                field[-1] = np.asarray(stepper.level(step.state))
+            residual[j - 1] = float(np.max(np.asarray(step.residual)))
+            iterations[j - 1] = int(step.iterations)
+            substeps[j] = refined.parts
+            state = step.state
+            start = j + 1
+            continue
         # the last chunk ended with step N - 1: level N is the state's
+        level_n_from_state = start + count == N and count == chunk
+        start += count
+    if level_n_from_state:
         field[-1, :-1] = np.asarray(stepper.level(state))[:-1]
-    return History(field, rates, residual, iterations, levels)
+    return History(field, rates, residual, iterations, levels, substeps)
 
 
 def flow(stepper: Stepper, plan, first, second, sides):

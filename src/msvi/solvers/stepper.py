@@ -107,11 +107,23 @@ class Stepper(abc.ABC):
         in. Called on the host (compile what it computes)."""
         return None
 
-    def checkpoint(self, plan, level, field, rates, residual, iterations, state):
+    def checkpoint(self, plan, level, field, rates, residual, iterations, state,
+                   substeps=None):
         """What the progress callback ``on_chunk`` receives after a chunk: by default a
         :class:`~msvi.solvers.progress.Progress` (the level reached, the per-step tests,
-        the levels computed)."""
+        the levels computed). ``substeps``: ``(level,)``, the parts each step was taken in
+        (:meth:`refined_step`; ``None`` for a march without the fallback)."""
         return Progress(level, residual, iterations, field)
+
+    def refined_step(self, plan, state, j, sides, parts: int) -> Step | None:
+        """Step ``j`` taken as ``parts`` steps of ``Δt/parts`` from ``state`` (the state at
+        level ``j``): the driver's fallback for a step whose equations failed
+        (``max_halvings`` of :func:`~msvi.solvers.driver.march`). It returns the
+        :class:`Step` to level ``j+1``, with ``converged`` and ``residual`` the worst over
+        the parts, ``iterations`` their sum and ``rate`` the rates of the whole step
+        (``τ^{-1}((g^j)^{-1} g^{j+1})/Δt`` for a group field); ``None`` (the default): this
+        stepper has no such step. Called on the host, after a failure only."""
+        return None
 
     def check_resume(self, plan, resume, first, second) -> None:
         """Refuse (``ValueError``) a state ``resume`` that is not one of this march."""

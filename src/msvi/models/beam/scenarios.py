@@ -47,8 +47,8 @@ class BeamScenario:
     ``direction`` is ``"space"`` (data: the slices ``g[:, 0], g[:, 1]``, natural conditions at
     ``j = 0, N``), ``"time"`` (data: the levels ``g^0, g^1`` and the two side conditions) or
     ``"static"`` (the equilibrium of a cantilever: :meth:`equilibrium`). ``options``: keyword
-    arguments of the march (``rtol``, ``max_iter``, ``chunk``, ``forcing``; ``load_steps``
-    of a static solve);
+    arguments of the march (``rtol``, ``max_iter``, ``chunk``, ``forcing``, ``max_halvings``;
+    ``load_steps`` of a static solve);
     ``spec``: the specification it was built from (``None`` for one assembled by hand).
     """
 
@@ -395,6 +395,14 @@ def build(spec: dict) -> BeamScenario:
                              "triangle or trapezoidal cells with the Cayley map; got direction "
                              f"{direction!r}, quadrature {quadrature!r}, retraction {name!r}")
         march["closed_form"] = True
+    max_halvings = march.pop("max_halvings", None)
+    if max_halvings is not None:
+        if direction == "time" and quadrature != "triangle":
+            march["max_halvings"] = max_halvings
+        elif max_halvings != 0:
+            raise ValueError(f"march.max_halvings: failed steps are retaken in parts by the "
+                             f"time march on rectangle cells only; got direction "
+                             f"{direction!r}, quadrature {quadrature!r}")
     sides = spec.get("sides", {})
     if direction == "space":
         pair = (sides.get("initial", "natural"), sides.get("final", "natural"))
