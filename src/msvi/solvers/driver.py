@@ -16,7 +16,7 @@ and owns what every march shares:
   :class:`~msvi.errors.NewtonError` names the node ``(j, a)`` of the worst failed equation
   and its residual and keeps every level computed before the failed step;
 * **a failed step retaken in parts** (``max_halvings``): the failed chunk is run again up to
-  that step to get its state exactly (:func:`_chunk_states`), and the stepper's
+  that step to get its state exactly (:func:`_chunk_tests`), and the stepper's
   :meth:`~msvi.solvers.stepper.Stepper.refined_step` takes it in 2, 4, ... parts; the first
   that converges is kept and reported (``History.substeps``), and the next chunk starts at
   the level it reached;
@@ -109,26 +109,14 @@ def run_chunk(stepper: Stepper, plan, state, js, sides):
 
 @compiled
 def _chunk_tests(stepper: Stepper, plan, state, js, sides):
-    """The tests of every equation of every step of a chunk (the failure path)."""
+    """The tests of every equation of every step of a chunk, and the state before each step
+    (the failure path: the node of a failure, the state of a step to retake in parts)."""
     carry = stepper.chunk_carry(plan, state, js[0])
 
     def body(c, j):
         state, carry = c
         s = stepper.step(plan, state, j, sides, carry, j == js[0])
-        return (s.state, s.carry), (s.converged, s.residual)
-
-    return jax.lax.scan(body, (state, carry), js)[1]
-
-
-@compiled
-def _chunk_states(stepper: Stepper, plan, state, js, sides):
-    """The state before every step of a chunk (the fallback's path, after a failure)."""
-    carry = stepper.chunk_carry(plan, state, js[0])
-
-    def body(c, j):
-        state, carry = c
-        s = stepper.step(plan, state, j, sides, carry, j == js[0])
-        return (s.state, s.carry), state
+        return (s.state, s.carry), (s.converged, s.residual, state)
 
     return jax.lax.scan(body, (state, carry), js)[1]
 
@@ -147,8 +135,8 @@ def _refine(stepper: Stepper, plan, begin, js, sides, k: int, max_halvings: int)
     """Step ``js[k]`` of the chunk that began in ``begin``, whose equations failed, retaken
     in ``2, 4, ..., 2^max_halvings`` parts until one passes (the fallback of :func:`march`).
     """
-    before = jax.tree_util.tree_map(lambda x: x[k], _chunk_states(stepper, plan, begin, js,
-                                                                  sides))
+    before = jax.tree_util.tree_map(lambda x: x[k], _chunk_tests(stepper, plan, begin, js,
+                                                                 sides)[2])
     tried = []
     for h in range(1, max_halvings + 1):
         parts = 2 ** h
@@ -170,7 +158,7 @@ def _tried(refined: _Refined | None) -> str:
 def _failed_node(stepper, plan, begin, js, sides, k: int) -> int:
     """The node ``a`` of the worst failed equation of the ``k``-th step of the chunk ``js``
     that began in the state ``begin``."""
-    ok, rel = (np.asarray(x)[k] for x in _chunk_tests(stepper, plan, begin, js, sides))
+    ok, rel = (np.asarray(x)[k] for x in _chunk_tests(stepper, plan, begin, js, sides)[:2])
     return int(np.argmax(np.where(ok, -1.0, np.where(np.isfinite(rel), rel, np.inf))))
 
 
