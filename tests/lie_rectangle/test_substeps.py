@@ -32,8 +32,8 @@ SPLIT = (3, 9, 10, 17)       # the steps reported failed at the full step
 
 @dataclasses.dataclass(frozen=True)
 class FailingAt(RectangleStepper):
-    """The generic rectangle step, reported failed at the steps ``at`` (and, with ``parts``,
-    at the first part of the step ``parts_at`` when taken in fewer than ``parts`` parts)."""
+    """The generic rectangle step, reported failed at the steps ``at``; its parts, which the
+    fallback takes at ``j = 0``, pass."""
 
     at: tuple = SPLIT
 
