@@ -19,6 +19,8 @@ from msvi.lie import lie_space_stepping, lie_time_stepping, stationarity
 from msvi.lie.equations import stationarity_scale
 from msvi.lie.rectangle import rectangle_stationarity, rectangle_stationarity_scale
 from msvi.models.beam import Beam, CrossSection, Material, from_strain
+from msvi.quadrature import discretize
+from scalar_fields import field_lagrangian
 
 _TRACE = "/jax/core/compile/jaxpr_trace_duration"
 
@@ -71,6 +73,34 @@ def test_scalar_march_compiles_once_for_all_steps_and_parameters(direction):
     # ... and they differ from those of the first run's density
     other = DiscreteLagrangian(sine_gordon, params={"c": 1.0, "m": 1.0})
     assert float(jnp.max(jnp.abs(msvi.equations.dcel_residual(other, grid, sol.phi)))) > 1e-6
+
+
+RECTANGLE_CASES = [("klein-gordon", "trapezoidal"), ("klein-gordon", "midpoint"),
+                   ("sine-gordon", "midpoint")]
+
+
+@pytest.mark.parametrize(("potential", "quadrature"), RECTANGLE_CASES)
+def test_scalar_rectangle_march_compiles_once_for_all_steps_and_parameters(potential,
+                                                                           quadrature):
+    """The level step's constant blocks and their factors (Klein–Gordon) are computed in the
+    compiled program from the traced steps and parameters: a new ``dt``, ``ds``, ``c`` or
+    ``m`` traces nothing, and the march solves the new DCEL."""
+    density = discretize(field_lagrangian(potential), (), quadrature, params={"c": 1.0, "m": 1.0})
+
+    def problem(dt, ds, c, m):
+        grid = Grid(N=24, A=16, dt=dt, ds=ds)
+        y0 = 0.3 * np.sin(np.pi * grid.positions / grid.positions[-1])
+        return density.with_params({"c": c, "m": m}), grid, y0, 1.001 * y0
+
+    time_stepping(*problem(0.02, 0.05, 1.0, 1.0), right=0.0)
+    lag, grid, y0, y1 = problem(0.017, 0.043, 0.8, 1.7)
+    with traces() as count:
+        sol = time_stepping(lag, grid, y0, y1, right=0.0)
+    assert count == []
+    r = msvi.equations.dcel_residual(lag, grid, sol.phi)
+    s = msvi.equations.stationarity_scale(lag, grid, sol.phi)[1:-1, 1:-1]
+    assert float(jnp.max(jnp.abs(r))) <= 1e-13 * float(jnp.max(s))
+    assert float(jnp.max(jnp.abs(msvi.equations.dcel_residual(density, grid, sol.phi)))) > 1e-6
 
 
 def beam_problem(material, side, dt, ds, quadrature, direction):

@@ -17,6 +17,8 @@ from msvi import DiscreteLagrangian, Grid
 from msvi.lie import Cayley, se3
 from msvi.models.beam import Beam, CrossSection, Material, from_strain
 from msvi.models.beam.params import section_params
+from msvi.quadrature import discretize
+from scalar_fields import field_lagrangian
 
 
 def check_derivatives(f, theta, scales, seed=0):
@@ -51,9 +53,10 @@ def sine_gordon(y0, y1, y2, dt, ds, p):
     return dt * ds * (0.5 * vt**2 - 0.5 * vs**2 - p["m"] * (1 - jnp.cos(y0)))
 
 
-@pytest.mark.parametrize("direction", ["time", "space"])
-def test_gradient_of_a_scalar_field_march(direction):
-    lag = DiscreteLagrangian(sine_gordon, params={"m": 1.0}, split=True)
+def check_scalar_march(lag, direction):
+    """:func:`check_derivatives` of a final-time scalar of the march of ``lag`` (parameters
+    ``{"c", "m"}`` or ``{"m"}``) with respect to the initial level, a side's values, the
+    marching step and ``m``."""
     n, size = (30, 20), (0.04, 0.1)
     N, A = n if direction == "time" else n[::-1]
     coord = (np.arange(A + 1) * 0.1) if direction == "time" else (np.arange(N + 1) * 0.1)
@@ -62,7 +65,7 @@ def test_gradient_of_a_scalar_field_march(direction):
     def f(t):
         dt, ds = (t["step"], size[1]) if direction == "time" else (size[1], t["step"])
         grid = Grid(N=N, A=A, dt=dt, ds=ds)
-        lag_t = lag.with_params({"m": t["m"]})
+        lag_t = lag.with_params({**lag.params, "m": t["m"]})
         first = t["initial"]
         second = first + 0.01 * jnp.sin(first)
         if direction == "time":
@@ -74,6 +77,26 @@ def test_gradient_of_a_scalar_field_march(direction):
     theta = {"initial": jnp.asarray(0.3 * np.sin(np.pi * coord / coord[-1]) + 0.1),
              "side": jnp.full(count, 0.1), "step": jnp.asarray(size[0]), "m": jnp.asarray(1.0)}
     check_derivatives(f, theta, {"initial": 1e-4, "side": 1e-4, "step": 1e-5, "m": 1e-4})
+
+
+@pytest.mark.parametrize("direction", ["time", "space"])
+def test_gradient_of_a_scalar_field_march(direction):
+    check_scalar_march(DiscreteLagrangian(sine_gordon, params={"m": 1.0}, split=True),
+                       direction)
+
+
+@pytest.mark.parametrize(("potential", "quadrature", "direction"),
+                         [("sine-gordon", "midpoint", "time"),
+                          ("sine-gordon", "midpoint", "space"),
+                          ("klein-gordon", "trapezoidal", "time"),
+                          ("klein-gordon", "midpoint", "space")])
+def test_gradient_of_a_scalar_rectangle_march(potential, quadrature, direction):
+    """The rectangle level step: its Newton solve (sine-Gordon) and its constant blocks,
+    computed and inverted from the traced steps and parameters (Klein–Gordon: a division
+    under the trapezoidal rule, the dense inverse under the midpoint rule), differentiated
+    by the implicit function."""
+    check_scalar_march(discretize(field_lagrangian(potential), (), quadrature,
+                                  params={"c": 1.0, "m": 1.0}), direction)
 
 
 def beam_setup():

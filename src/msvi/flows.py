@@ -15,11 +15,11 @@ The local solves are differentiated by the implicit function theorem at their ro
 (:mod:`msvi.solvers.newton`, :mod:`msvi.models.beam.cayley_step`), never through their
 iterations, so reverse mode costs about one linearized step per step.
 
-Differentiable with respect to ``params`` and the steps: the triangle cells (vector-space and
-Lie fields, generic and closed-form local solves) and the Lie rectangle cells. The
-vector-space rectangle cells analyse and factor their level system with the concrete steps
-(:mod:`msvi.solvers.level_step`): their flows are differentiable with respect to the initial
-and side data only.
+Every cell is differentiable with respect to ``params`` and the steps: the triangle cells
+(vector-space and Lie fields, generic and closed-form local solves) and the rectangle cells
+(vector-space fields, whose constant level blocks are computed and factored from the traced
+steps and parameters in the program, :func:`msvi.solvers.level_step.level_constants`, and Lie
+fields).
 """
 
 from __future__ import annotations

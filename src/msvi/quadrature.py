@@ -29,6 +29,11 @@ The rectangle rules are second-order accurate quadratures of ``∫ L``, exact fo
 and symmetric under the reflections ``t -> -t``, ``s -> -s`` of the cell; the triangle rule is
 first order. The density includes the cell measure ``Δt Δs``, as the conventions require.
 
+A Lagrangian with parameters takes them as its last argument, ``L(y, y_t, y_s, p)``:
+``discretize(L, ..., params=p)`` passes them on (``L_d(..., dt, ds, p)``), so that a march
+takes them as data (a new ``p`` reuses its compiled program, and derivatives with respect to
+``p`` flow: :meth:`~msvi.lagrangian.DiscreteLagrangian.with_params`).
+
 The energy density ``H = <y_t, ∂L/∂y_t> - L`` (autodiff) goes through the same rule:
 :func:`strip_energy` is the discrete energy of the strip of cells between levels ``j`` and
 ``j+1``.
@@ -48,7 +53,8 @@ __all__ = ["QUADRATURES", "FieldLagrangian", "cell_of", "discretize", "energy_de
            "rule", "strip_energy"]
 
 FieldLagrangian = Callable[..., jax.Array]
-"""``L(y, y_t, y_s) -> scalar``, each argument of the fiber shape."""
+"""``L(y, y_t, y_s) -> scalar``, each argument of the fiber shape (``L(y, y_t, y_s, p)`` with
+parameters ``p``)."""
 
 QUADRATURES = ("triangle", "trapezoidal", "midpoint")
 """The quadratures, each naming the kind of cell it lives on (:func:`cell_of`)."""
@@ -66,38 +72,40 @@ def cell_of(quadrature: str) -> Cell:
 
 
 def rule(L: FieldLagrangian, quadrature: str) -> Callable[..., jax.Array]:
-    """The discrete density ``density(*vertex_values, dt, ds)`` of ``L`` by ``quadrature``.
+    """The discrete density ``density(*vertex_values, dt, ds, *params)`` of ``L`` by
+    ``quadrature`` (``params``: the trailing arguments of ``L``, none or one).
 
     The vertices are in the order of the cell's offsets: ``(y00, y10, y01)`` for the
     triangle, ``(y00, y10, y01, y11)`` for the rectangle.
     """
     quadrature = _check(quadrature)
     if quadrature == "triangle":
-        def triangle(y00, y10, y01, dt, ds):
-            return dt * ds * L(y00, (y10 - y00) / dt, (y01 - y00) / ds)
+        def triangle(y00, y10, y01, dt, ds, *p):
+            return dt * ds * L(y00, (y10 - y00) / dt, (y01 - y00) / ds, *p)
 
         return triangle
     if quadrature == "trapezoidal":
-        def trapezoidal(y00, y10, y01, y11, dt, ds):
+        def trapezoidal(y00, y10, y01, y11, dt, ds, *p):
             vt0, vt1 = (y10 - y00) / dt, (y11 - y01) / dt   # time edges at s_a, s_{a+1}
             vs0, vs1 = (y01 - y00) / ds, (y11 - y10) / ds   # space edges at t_j, t_{j+1}
-            corners = (L(y00, vt0, vs0) + L(y10, vt0, vs1) + L(y01, vt1, vs0)
-                       + L(y11, vt1, vs1))
+            corners = (L(y00, vt0, vs0, *p) + L(y10, vt0, vs1, *p) + L(y01, vt1, vs0, *p)
+                       + L(y11, vt1, vs1, *p))
             return 0.25 * dt * ds * corners
 
         return trapezoidal
 
-    def midpoint(y00, y10, y01, y11, dt, ds):
+    def midpoint(y00, y10, y01, y11, dt, ds, *p):
         centre = 0.25 * (y00 + y10 + y01 + y11)
         vt = (y10 - y00 + y11 - y01) / (2.0 * dt)
         vs = (y01 - y00 + y11 - y10) / (2.0 * ds)
-        return dt * ds * L(centre, vt, vs)
+        return dt * ds * L(centre, vt, vs, *p)
 
     return midpoint
 
 
 def discretize(L: FieldLagrangian, fiber_shape=(), quadrature: str = "triangle", *,
-               name: str | None = None, split: bool | None = None) -> DiscreteLagrangian:
+               name: str | None = None, split: bool | None = None,
+               params=None) -> DiscreteLagrangian:
     """The :class:`~msvi.lagrangian.DiscreteLagrangian` of ``L`` by ``quadrature`` on its cell.
 
     Args:
@@ -106,11 +114,13 @@ def discretize(L: FieldLagrangian, fiber_shape=(), quadrature: str = "triangle",
         quadrature: ``"triangle"``, ``"trapezoidal"`` or ``"midpoint"``.
         name: a label (default: ``"<quadrature> density"``).
         split: passed on (triangle cells only; ``None`` detects it).
+        params: the parameters ``p`` of ``L(y, y_t, y_s, p)`` (a pytree; ``None``: ``L``
+            takes none).
     """
     cell = cell_of(quadrature)
     return DiscreteLagrangian(rule(L, quadrature), fiber_shape, cell=cell,
                               split=split if cell is TRIANGLE else False,
-                              name=name or f"{quadrature} density")
+                              name=name or f"{quadrature} density", params=params)
 
 
 def energy_density(L: FieldLagrangian) -> FieldLagrangian:

@@ -94,7 +94,8 @@ def test_structure_of_the_level_system(name):
         _, prev, cur, lv, rv = setup(make, "natural", "prescribed", seed=3)
         _fixed, target = target_of(plan, lv, rv, 2, cur)
         bands = ls._Level(plan, prev, cur, target, 2).full(2 * cur - prev)[2]
-        for b, stored in zip(bands, st.bands, strict=True):
+        for b, stored in zip(bands, ls.level_constants(plan).bands, strict=True):
+            stored = np.asarray(stored)
             np.testing.assert_allclose(np.asarray(b), stored, rtol=0, atol=1e-14 * np.abs(stored).max())
 
 
@@ -123,7 +124,7 @@ def test_step_matches_the_full_newton_and_meets_the_criterion(name, left, right)
 
 
 def test_constant_blocks_of_a_large_level_are_solved_by_their_cyclic_reduction():
-    """More than DENSE_LIMIT unknowns: the constant blocks are reduced once, at the plan, and
+    """More than DENSE_LIMIT unknowns: the constant blocks are reduced once per program, and
     the step is the full banded Newton's level, meeting the criterion."""
     lag = klein_gordon(1.0, 2.0, "midpoint")
     n = ls.DENSE_LIMIT + 45
@@ -135,7 +136,7 @@ def test_constant_blocks_of_a_large_level_are_solved_by_their_cyclic_reduction()
                             as_condition(np.full((), 0.2), "a=A"), 1e-12, 25)
     st = ls._structure(plan)
     assert (st.linear, st.constant, st.solver) == (True, True, "banded")
-    assert isinstance(st.inverse, cyclic_reduction.ScalarCyclicReduction)
+    assert isinstance(ls.level_constants(plan).inverse, cyclic_reduction.ScalarCyclicReduction)
     j = 2
     _, u, ok, rel, _ = ls.level_step(plan, prev, cur, j, jnp.asarray(lv), jnp.asarray(rv))
     assert bool(ok) and float(rel) <= plan.rtol

@@ -31,7 +31,6 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from . import cyclic_reduction
 
@@ -466,17 +465,15 @@ def _linearize(equation, z):
     return e, linear, s
 
 
-def block_tridiagonal_dense(lower, diag, upper) -> np.ndarray:
+def block_tridiagonal_dense(lower, diag, upper) -> jax.Array:
     """The dense ``(n d, n d)`` matrix of the blocks ``lower, diag, upper: (n, d, d)`` (row ``a``:
     ``lower[a]`` in block column ``a-1``, ``diag[a]`` in ``a``, ``upper[a]`` in ``a+1``;
-    ``lower[0]`` and ``upper[n-1]`` are ignored), for checks and small systems."""
-    lower, diag, upper = (np.asarray(x, dtype=np.float64) for x in (lower, diag, upper))
+    ``lower[0]`` and ``upper[n-1]`` are ignored), for checks and small systems (a JAX
+    function of the blocks)."""
+    lower, diag, upper = (jnp.asarray(x, dtype=jnp.float64) for x in (lower, diag, upper))
     n, d, _ = diag.shape
-    M = np.zeros((n * d, n * d))
-    for a in range(n):
-        M[a * d:(a + 1) * d, a * d:(a + 1) * d] = diag[a]
-        if a > 0:
-            M[a * d:(a + 1) * d, (a - 1) * d:a * d] = lower[a]
-        if a < n - 1:
-            M[a * d:(a + 1) * d, (a + 1) * d:(a + 2) * d] = upper[a]
-    return M
+    eye = jnp.eye(n)
+    M = (jnp.einsum("ab,aij->aibj", eye, diag)
+         + jnp.einsum("ab,aij->aibj", jnp.eye(n, k=-1), lower)
+         + jnp.einsum("ab,aij->aibj", jnp.eye(n, k=1), upper))
+    return M.reshape(n * d, n * d)

@@ -29,8 +29,9 @@ and owns what every march shares:
 self-contained): differentiable and ``vmap``-able (:mod:`msvi.flows`); reverse mode
 recomputes a step (``jax.checkpoint``) instead of storing its intermediates.
 
-A plan whose ``traced`` property is false (the vector-space rectangle, which factors its
-blocks with the concrete steps) is compiled as a static argument; every other plan is data.
+Every compiled program takes the plan as data (its steps and parameters traced) and starts
+with the stepper's :meth:`~msvi.solvers.stepper.Stepper.prepared` plan (what its steps share
+and compute once, from the plan's data).
 """
 
 from __future__ import annotations
@@ -66,19 +67,10 @@ class History(NamedTuple):
 
 
 def compiled(fun, *, plan_at: int = 1):
-    """``fun(stepper, plan, ...)`` compiled with the stepper static and the plan as data, or
-    as a static argument too when ``plan.traced`` is false (``plan_at``: the plan's position
-    among the arguments; the arguments before it are static)."""
-    before = tuple(range(plan_at))
-    as_data = jax.jit(fun, static_argnums=before)
-    as_static = jax.jit(fun, static_argnums=(*before, plan_at))
-
-    @functools.wraps(fun)
-    def call(*args):
-        traced = getattr(args[plan_at], "traced", True)
-        return (as_data if traced else as_static)(*args)
-
-    return call
+    """``fun(stepper, plan, ...)`` compiled with the stepper static and the plan as data
+    (``plan_at``: the plan's position among the arguments; the arguments before it are
+    static)."""
+    return jax.jit(fun, static_argnums=tuple(range(plan_at)))
 
 
 def _tests(step):
@@ -94,6 +86,7 @@ def _init(stepper: Stepper, plan, first, second):
 def run_chunk(stepper: Stepper, plan, state, js, sides):
     """The steps ``js`` of a chunk from ``state``: ``(state, (levels, ends, rates, ok, rel,
     iterations))``, one row per step."""
+    plan = stepper.prepared(plan)
     carry = stepper.chunk_carry(plan, state, js[0])
 
     def body(c, j):
@@ -111,6 +104,7 @@ def run_chunk(stepper: Stepper, plan, state, js, sides):
 def _chunk_tests(stepper: Stepper, plan, state, js, sides):
     """The tests of every equation of every step of a chunk, and the state before each step
     (the failure path: the node of a failure, the state of a step to retake in parts)."""
+    plan = stepper.prepared(plan)
     carry = stepper.chunk_carry(plan, state, js[0])
 
     def body(c, j):
@@ -173,6 +167,7 @@ def _chunk_saving(stepper: Stepper, plan, slots: int, state, js, slot, sides):
     value the full history stores; no step corrects it). The test and iterations of every
     step are returned as by :func:`run_chunk`."""
     N = plan.grid.N
+    plan = stepper.prepared(plan)
     carry = stepper.chunk_carry(plan, state, js[0])
     shapes = jax.eval_shape(lambda: stepper.step(plan, state, js[0], sides, carry, True))
     level = stepper.level(state)
@@ -420,6 +415,7 @@ def flow(stepper: Stepper, plan, first, second, sides):
     in every input and in the plan's data (the local solves by the implicit function
     theorem); to be called inside ``jit``."""
     N = plan.grid.N
+    plan = stepper.prepared(plan)
     state, rate0 = stepper.init(plan, first, second)
 
     @jax.checkpoint     # reverse mode recomputes a step instead of storing its intermediates

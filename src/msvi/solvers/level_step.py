@@ -29,22 +29,23 @@ step serves any cell whose vertices cover the four corners of the unit square.
 forward-mode derivatives with respect to its level-``j+1`` vertices, once per cell, scattered
 to the rows ``a + da_k``). A Newton correction is followed by an evaluation and the project's
 test ``|E_a| <= rtol S_a + 4 ε |J_a| |u|_a`` at the corrected level, until every row passes:
-the level returned is the last one tested. What the plan knows about the cell decides how much
-is computed (:func:`_structure`, by a data-flow analysis of the traced blocks, exact for every
-value, :mod:`msvi.solvers.dependence`):
+the level returned is the last one tested. What the cell's function tells about its rows
+decides how much is computed (:func:`_structure`, by a data-flow analysis of the blocks of one
+cell traced with its values, the step index, the steps and ``params`` abstract: exact for
+every value of each, :mod:`msvi.solvers.dependence`; decided once per static plan):
 
 * **affine rows** (the blocks read no value of level ``j+1``: the trapezoidal rule of a split
   ``L`` with a quadratic kinetic part, the midpoint rule of a quadratic ``L``): the blocks of
   the first evaluation are the blocks everywhere, so the later evaluations compute the rows
-  only; one correction solves the rows and the second evaluation confirms it. Forward-mode
-  derivatives through the correction are the tangents of the implicit function (for affine
-  rows one Newton step from any start gives them).
+  only; one correction solves the rows and the second evaluation confirms it.
 * **constant blocks** (they read no value and no step index as well: every model of the
   scalar field except for a nonlinear potential under the midpoint rule): the blocks are
-  computed once, at the plan; the correction is a division when they are (block) diagonal,
-  the product with the precomputed dense inverse for up to 256 unknowns, else a solve with
-  their cyclic reduction, also computed at the plan (:mod:`msvi.solvers.cyclic_reduction`).
-  Affine rows whose blocks change with the step factor them once per step.
+  computed once per compiled program from its traced steps and ``params``
+  (:func:`level_constants`, through the stepper's prepared plan); the correction is a
+  division when the blocks coupling neighbouring nodes are structural zeros, the product
+  with the dense inverse for up to 256 unknowns, else a solve with their cyclic reduction
+  (:mod:`msvi.solvers.cyclic_reduction`), computed with the blocks. Affine rows whose
+  blocks change with the step factor them once per step.
 * **nonlinear rows**: the chord iteration of :func:`~msvi.solvers.banded.chord_banded`. The
   first evaluation computes the rows and the blocks at the guess together; the blocks are
   factored once, by cyclic reduction (:mod:`msvi.solvers.cyclic_reduction`), and the next
@@ -52,15 +53,19 @@ value, :mod:`msvi.solvers.dependence`):
   first is Newton's; from the extrapolated guess two suffice on the sine-Gordon kink of
   ``benchmarks/rectangle.py``), each tested, and the iteration stops at the first level
   that passes, without a further correction; where two steps do not suffice Newton steps
-  follow. Forward-mode derivatives of the solve are given by the implicit function theorem
-  (``δu = -J^{-1} ∂R/∂p δp`` at the solution, a ``custom_jvp``), so they stay exact. The
-  cell quantities of an evaluation are computed with their transcendental intermediates
-  stored (:func:`_stored`), so that each ``sin`` or ``cos`` of a cell is evaluated once, not
-  once per kernel that reads it.
+  follow. The cell quantities of an evaluation are computed with their transcendental
+  intermediates stored (:func:`_stored`), so that each ``sin`` or ``cos`` of a cell is
+  evaluated once, not once per kernel that reads it.
+
+The derivatives of every level solve are those of the implicit function at the solution,
+``δu = -J^{-1} ∂R/∂p δp`` (a ``custom_jvp``, :func:`_solve`, with the plan an argument:
+``p`` includes the steps and ``params``), so forward and reverse mode stay exact and never
+differentiate the iterations.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import NamedTuple
 
@@ -74,8 +79,8 @@ from .banded import (block_row_sums, block_tridiagonal_dense, block_tridiagonal_
                      chord_banded, row_test)
 from .dependence import dependencies
 
-__all__ = ["carries_known", "covers_both_levels", "known_part", "level_step",
-           "level_step_carried"]
+__all__ = ["Constants", "carries_known", "covers_both_levels", "known_part", "level_constants",
+           "level_step", "level_step_carried"]
 
 DENSE_LIMIT = 256
 """Most unknowns ``(A+1) m`` for which a constant Jacobian is inverted once, at the plan: the
@@ -99,19 +104,20 @@ class _Cells(NamedTuple):
     lower_and_blocks: object  # -> (partials of the low vertices, blocks[i][q]: (A, m, m))
     cell_blocks: object      # the same blocks of one cell, not vectorized (for the analysis)
     all_partials: object     # -> the partials of the low vertices, then of the high ones
+    density: object          # L_d of one cell, (*vertex_values, j, a) -> ()
 
 
-@functools.lru_cache(maxsize=64)
 def _cells(plan) -> _Cells:
+    """The cell functions of ``plan``, reading its steps and the density's ``params`` (which
+    may be traced) when called."""
     f = plan.lagrangian.flat()
-    dt, ds = plan.grid.dt, plan.grid.ds
     offsets = plan.lagrangian.cell.offsets
     n = len(offsets)
     low = tuple(k for k, (dj, _) in enumerate(offsets) if dj == 0)
     high = tuple(k for k, (dj, _) in enumerate(offsets) if dj == 1)
 
     def cell(*args):
-        return f(*args[:n], dt, ds, *args[n:])
+        return f(*args[:n], plan.grid.dt, plan.grid.ds, *args[n:])
 
     grad_low = jax.grad(cell, argnums=low)
     grad_high = jax.grad(cell, argnums=high)
@@ -133,7 +139,8 @@ def _cells(plan) -> _Cells:
     def vec(fun):
         return jax.vmap(fun, in_axes=(0,) * n + (None, 0))
 
-    return _Cells(low, high, vec(grad_high), vec(grad_low), vec(blocks), blocks, vec(grad_all))
+    return _Cells(low, high, vec(grad_high), vec(grad_low), vec(blocks), blocks, vec(grad_all),
+                  cell)
 
 
 _STORED = frozenset({
@@ -254,79 +261,132 @@ def _masked_bands(plan, lower, diag, upper):
 
 
 class _Structure(NamedTuple):
+    """What the cell tells about the level system, for every value of the steps and
+    ``params`` (static: a key of the compiled programs)."""
+
     linear: bool                 # the rows are affine in the level j+1
-    constant: bool               # ... with blocks independent of every value and of j
-    bands: tuple | None          # the masked blocks (L, D, U) when constant (numpy)
-    row_sums: np.ndarray | None  # |J_a| when constant
+    constant: bool               # ... with blocks independent of the values and of j
     solver: str                  # "diagonal", "dense" or "banded"
-    inverse: object | None       # the inverse diagonal blocks, the dense inverse, or the
-                                 # cyclic reduction of the blocks ("banded" and constant)
 
 
-def _finite_inverse(M):
-    """``M^{-1}`` (batched over leading axes), or ``None`` if ``M`` is singular or the inverse
-    is not finite."""
-    with np.errstate(all="ignore"):
-        try:
-            inverse = np.linalg.inv(M)
-        except np.linalg.LinAlgError:
-            return None
-    return inverse if np.all(np.isfinite(inverse)) else None
+class Constants(NamedTuple):
+    """The constant blocks of a level system and what solves with them, computed from the
+    plan's steps and ``params`` (:func:`level_constants`): the masked blocks ``(L, D, U)``,
+    ``(A+1, m, m)`` each, their row sums ``|J_a|`` ``(A+1,)``, and the inverse diagonal
+    blocks (``"diagonal"``), the dense inverse (``"dense"``) or the cyclic reduction of the
+    blocks (``"banded"``)."""
+
+    bands: tuple
+    row_sums: jax.Array
+    inverse: object
+
+
+def _key(plan):
+    """The static part of a plan and the shapes of its data (its steps and ``params``, not its
+    ``constants``): what its structure depends on."""
+    if getattr(plan, "constants", None) is not None:
+        plan = dataclasses.replace(plan, constants=None)
+    leaves, tree = jax.tree_util.tree_flatten(plan)
+    return tree, tuple((jnp.shape(x), jnp.result_type(x)) for x in leaves)
+
+
+def _structure(plan) -> _Structure:
+    """What the plan's cell tells about the level system (:func:`_structure_of`), decided
+    once per static plan: the same for every value of its steps and ``params``."""
+    return _structure_of(_key(plan))
 
 
 @functools.lru_cache(maxsize=64)
-def _structure(plan) -> _Structure:
-    """What the plan's cell tells about the level system, decided once per plan.
-
-    The blocks of one cell are traced at arbitrary values; the data-flow analysis of that
-    trace (:func:`msvi.solvers.dependence.dependencies`) says whether they read the values
-    of the upper vertices (if not, the rows are affine in the unknowns) and whether they read
-    any value or the step index ``j`` (if not, they are the same at every step and are
-    evaluated here, once)."""
-    cells = _cells(plan)
+def _structure_of(key) -> _Structure:
+    """The blocks of one cell are traced at arbitrary values, steps and parameters; the
+    data-flow analysis of that trace (:func:`msvi.solvers.dependence.dependencies`) says
+    whether they read the values of the upper vertices (if not, the rows are affine in the
+    unknowns) and whether they read any value or the step index ``j`` (if not, they are the
+    same at every step of a march, and are computed once per compiled program,
+    :func:`level_constants`). Constant blocks are solved by division when the blocks that
+    couple neighbouring nodes read nothing at all and are zero (the structural zeros of the
+    cell's Hessian), by the product with the dense inverse for up to :data:`DENSE_LIMIT`
+    unknowns, else by their cyclic reduction."""
+    tree, specs = key
+    data = [jax.ShapeDtypeStruct(shape, dtype) for shape, dtype in specs]
+    plan = jax.tree_util.tree_unflatten(tree, data)
     offsets = plan.lagrangian.cell.offsets
     n, m, A = len(offsets), plan.lagrangian.fiber_size, plan.grid.A
     y = jax.ShapeDtypeStruct((m,), jnp.float64)
     index = jax.ShapeDtypeStruct((), jnp.int32)
 
     def blocks_only(*args):
-        return cells.cell_blocks(*args)[1]
+        cells = _cells(jax.tree_util.tree_unflatten(tree, args[n + 2:]))
+        return cells.cell_blocks(*args[: n + 2])[1]
 
-    deps = dependencies(blocks_only, *([y] * n), index, index)
+    deps = dependencies(blocks_only, *([y] * n), index, index, *data)
     read = frozenset().union(*deps)
+    cells = _cells(plan)
     linear = not any(k in read for k in cells.high)
     constant = linear and not any(k in read for k in range(n + 1))   # values and j
     if not constant:
-        return _Structure(linear, False, None, None, "banded", None)
-    with jax.ensure_compile_time_eval():
-        zeros = jnp.zeros((A, m))
-        _, jac = cells.lower_and_blocks(*([zeros] * n), 0, jnp.arange(A))
-        bands = _masked_bands(plan, *_bands(plan, cells, jac))
-        row_sums = np.asarray(block_row_sums(*bands))
-    lower, diag, upper = (np.asarray(b) for b in bands)
-    if not np.any(lower) and not np.any(upper):
-        inverse = _finite_inverse(diag)
-        if inverse is not None:
-            return _Structure(True, True, (lower, diag, upper), row_sums, "diagonal", inverse)
+        return _Structure(linear, False, "banded")
+    # the blocks of a cell that couple the nodes a and a+1, each differentiated on its own
+    # (the blocks of one Jacobian would read what any of them reads)
+    coupling = [(k, l) for k in cells.low for l in cells.high if offsets[k][1] != offsets[l][1]]
+
+    def block(k, l, *args):
+        values, rest = list(args[:n]), args[n:n + 2]
+        density = _cells(jax.tree_util.tree_unflatten(tree, args[n + 2:])).density
+
+        def partial(v):
+            values[l] = v
+            return jax.grad(density, argnums=k)(*values, *rest)
+
+        return jax.jacfwd(partial)(values[l])
+
+    args = (*([y] * n), index, index, *data)
+    if all(not frozenset().union(*dependencies(functools.partial(block, k, l), *args))
+           for k, l in coupling):
+        with jax.ensure_compile_time_eval():
+            ones = [jnp.ones(x.shape, x.dtype) for x in args]
+            if all(not np.any(np.asarray(block(k, l, *ones))) for k, l in coupling):
+                return _Structure(True, True, "diagonal")
     if (A + 1) * m <= DENSE_LIMIT:
-        inverse = _finite_inverse(block_tridiagonal_dense(lower, diag, upper))
-        if inverse is not None:
-            return _Structure(True, True, (lower, diag, upper), row_sums, "dense", inverse)
-    with jax.ensure_compile_time_eval():
-        factors = cyclic_reduction.factor(*(jnp.asarray(b) for b in (lower, diag, upper)))
-    factors = jax.tree_util.tree_map(np.asarray, factors)
-    return _Structure(True, True, (lower, diag, upper), row_sums, "banded", factors)
+        return _Structure(True, True, "dense")
+    return _Structure(True, True, "banded")
+
+
+def level_constants(plan) -> Constants:
+    """The constant blocks of the plan's level system and their inverse or factors
+    (:class:`Constants`), from its steps and ``params``: a JAX function of the plan, which a
+    compiled march calls once (its steps then solve with them). For a plan whose blocks are
+    not constant (:func:`_structure`): ``None``."""
+    st = _structure(plan)
+    if not st.constant:
+        return None
+    cells = _cells(plan)
+    n, m, A = len(plan.lagrangian.cell.offsets), plan.lagrangian.fiber_size, plan.grid.A
+    zeros = jnp.zeros((A, m))
+    _, jac = cells.lower_and_blocks(*([zeros] * n), 0, jnp.arange(A))
+    bands = tuple(_masked_bands(plan, *_bands(plan, cells, jac)))
+    row_sums = block_row_sums(*bands)
+    lower, diag, upper = bands
+    if st.solver == "diagonal":
+        inverse = None if m == 1 else jnp.linalg.inv(diag)      # m = 1: a division
+    elif st.solver == "dense":
+        inverse = jnp.linalg.inv(block_tridiagonal_dense(lower, diag, upper))
+    else:
+        inverse = cyclic_reduction.factor(lower, diag, upper)
+    return Constants(bands, row_sums, inverse)
 
 
 def _correction(st: _Structure, factors, e):
-    """``J^{-1} E`` by the structure's solver (``factors``: the cyclic reduction of the blocks,
-    for ``"banded"``)."""
+    """``J^{-1} E`` by the structure's solver (``factors``: the :class:`Constants` of constant
+    blocks, else the cyclic reduction of the step's blocks)."""
     if st.solver == "diagonal":
         if e.shape[1] == 1:
-            return e / st.bands[1][:, :, 0]
-        return jnp.einsum("aij,aj->ai", st.inverse, e)
+            return e / factors.bands[1][:, :, 0]
+        return jnp.einsum("aij,aj->ai", factors.inverse, e)
     if st.solver == "dense":
-        return (st.inverse @ e.reshape(-1)).reshape(e.shape)
+        return (factors.inverse @ e.reshape(-1)).reshape(e.shape)
+    if isinstance(factors, Constants):
+        factors = factors.inverse
     return cyclic_reduction.solve(factors, e)
 
 
@@ -407,15 +467,16 @@ class _Level:
         return self.assemble(u, self.cell_quantities(u))
 
 
-def _iterate(plan, st: _Structure, level: _Level, guess):
+def _iterate(plan, st: _Structure, level: _Level, guess, constants=None):
     """Correct and test until every row passes (at most ``max_iter`` evaluations); returns
-    ``(u, converged, rel, evaluations)``, ``u`` the last level tested."""
+    ``(u, converged, rel, evaluations)``, ``u`` the last level tested. ``constants``: the
+    :func:`level_constants` of constant blocks."""
     if not st.linear:
         res = _iterate_nonlinear(plan, level, guess)
         return res.z, res.converged, res.residual, res.iterations
     rtol, max_iter = plan.rtol, plan.max_iter
     if st.constant:
-        factors, row_sums = st.inverse, st.row_sums
+        factors, row_sums = constants, constants.row_sums
         e, s = level.rows(guess)
     else:
         e, s, bands = level.full(guess)
@@ -463,33 +524,36 @@ def _iterate_nonlinear(plan, level: _Level, guess, carry: bool = False):
                         unrolled=2, aux=carry)
 
 
-def _implicit_solve(plan, st: _Structure):
-    """The nonlinear level solve ``(φ^{j-1}, φ^j, b^{j+1}, j) -> φ^{j+1}`` with the derivative
-    of the implicit function: ``δu = -J(u)^{-1} (∂R/∂(φ^{j-1}, φ^j, b) · δ)`` at the solution."""
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _solve(st: _Structure, plan, constants, prev, cur, target, j):
+    """The level solve ``(plan, constants, φ^{j-1}, φ^j, b^{j+1}, j) -> (φ^{j+1}, ok, rel,
+    evaluations)``, with the derivative of the implicit function at the solution:
+    ``δu = -J(u)^{-1} (∂R/∂(plan, φ^{j-1}, φ^j, b) · δ)``. The plan is an argument, not a
+    closure: its steps and ``params`` may be traced, and are differentiated (``constants``,
+    computed from the plan, only solve: their tangents are those of the plan's)."""
+    level = _Level(plan, prev, cur, target, j, store=not st.linear)
+    guess = jnp.where(level.fixed[:, None], target, 2.0 * cur - prev)
+    u, ok, rel, it = _iterate(plan, st, level, guess, constants)
+    return u, ok.astype(jnp.float64), rel, it.astype(jnp.float64)
 
-    @jax.custom_jvp
-    def solve(prev, cur, target, j):
-        level = _Level(plan, prev, cur, target, j, store=True)
-        guess = jnp.where(level.fixed[:, None], target, 2.0 * cur - prev)
-        u, ok, rel, it = _iterate(plan, st, level, guess)
-        return u, ok.astype(jnp.float64), rel, it.astype(jnp.float64)
 
-    @solve.defjvp
-    def solve_jvp(primals, tangents):
-        prev, cur, target, j = primals
-        d_prev, d_cur, d_target, _ = tangents
-        out = solve(prev, cur, target, j)
-        u = out[0]
+@_solve.defjvp
+def _solve_jvp(st, primals, tangents):
+    plan, constants, prev, cur, target, j = primals
+    d_plan, _, d_prev, d_cur, d_target, _ = tangents
+    out = _solve(st, *primals)
+    u = out[0]
 
-        def rows(prev, cur, target):
-            return _Level(plan, prev, cur, target, j).rows(u)[0]
+    def rows(plan, prev, cur, target):
+        return _Level(plan, prev, cur, target, j).rows(u)[0]
 
-        _, d_rows = jax.jvp(rows, (prev, cur, target), (d_prev, d_cur, d_target))
-        _, _, bands = _Level(plan, prev, cur, target, j, store=True).full(u)
+    _, d_rows = jax.jvp(rows, (plan, prev, cur, target), (d_plan, d_prev, d_cur, d_target))
+    if st.constant:
+        du = -_correction(st, constants, d_rows)
+    else:
+        _, _, bands = _Level(plan, prev, cur, target, j, store=not st.linear).full(u)
         du = -block_tridiagonal_solve(*bands, d_rows)
-        return out, (du, *(jnp.zeros_like(x) for x in out[1:]))
-
-    return solve
+    return out, (du, *(jnp.zeros_like(x) for x in out[1:]))
 
 
 def _target(plan, cur, j, left_vals, right_vals):
@@ -518,16 +582,16 @@ def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False,
                nodes: bool = False):
     """``(φ^{j-1}, φ^j) -> (φ_A^j, φ^{j+1}, converged, residual, iterations)`` (``φ_A^j`` is
     unchanged here); the test of the whole level, or with ``nodes`` of each row, ``(A+1,)``
-    (with ``details``: those tests alone)."""
+    (with ``details``: those tests alone). Constant blocks are the plan's ``constants``
+    (:func:`level_constants`), computed here where the plan has none. Differentiable in
+    every argument and in the plan's data, by the implicit function."""
     st = _structure(plan)
+    constants = getattr(plan, "constants", None)
+    if st.constant and constants is None:
+        constants = level_constants(plan)
     target, fixed = _target(plan, cur, j, left_vals, right_vals)
-    if st.linear:
-        level = _Level(plan, prev, cur, target, j)
-        guess = jnp.where(fixed[:, None], target, 2.0 * cur - prev)
-        u, converged, rel, it = _iterate(plan, st, level, guess)
-    else:
-        u, converged, rel, it = _implicit_solve(plan, st)(prev, cur, target, j)
-        converged, it = converged > 0.5, it.astype(jnp.int32)
+    u, converged, rel, it = _solve(st, plan, constants, prev, cur, target, j)
+    converged, it = converged > 0.5, it.astype(jnp.int32)
     return _outputs(cur, u, converged, rel, it, fixed, details, nodes)
 
 

@@ -45,10 +45,11 @@ class Plan:
     """One march: the density and the grid (data: their steps and ``params`` are traced
     values of the compiled step) and the sides, tolerance and iteration limit (static).
 
-    A march of triangle cells is compiled once for all grids of the same shape and all
-    parameters of the same density function. The rectangle level step analyses its cell and
-    factors constant blocks at the plan (:func:`msvi.solvers.level_step.level_step`), with
-    the concrete steps: it is compiled per plan."""
+    A march is compiled once for all grids of the same shape and all parameters of the same
+    density function, on triangle and rectangle cells. ``constants``: the constant blocks of
+    a rectangle level system and their factors, computed from the steps and ``params`` at
+    the start of each compiled program (:func:`msvi.solvers.level_step.level_constants`;
+    ``None`` in the plan a march is given)."""
 
     lagrangian: DiscreteLagrangian
     grid: Grid
@@ -56,20 +57,15 @@ class Plan:
     right_natural: bool
     rtol: float
     max_iter: int
-
-    @property
-    def traced(self) -> bool:
-        """Whether the compiled step takes the grid and the density as data."""
-        return self.lagrangian.cell is TRIANGLE
+    constants: object = None
 
 
-register(Plan, data=("lagrangian", "grid"),
+register(Plan, data=("lagrangian", "grid", "constants"),
          static=("left_natural", "right_natural", "rtol", "max_iter"))
 
 
 def compiled(fun):
-    """``fun(plan, ...)`` compiled twice over: with the plan as data (triangle cells) or as
-    a static argument (rectangle cells, see :class:`Plan`)."""
+    """``fun(plan, ...)`` compiled with the plan as data."""
     return driver.compiled(fun, plan_at=0)
 
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from .level_step import carries_known, known_part, level_step, level_step_carried
+from .level_step import (carries_known, known_part, level_constants, level_step,
+                         level_step_carried)
 from .stepper import Step, Stepper
 
 __all__ = ["RectangleStepper"]
@@ -23,7 +24,13 @@ class RectangleStepper(Stepper):
     levels ``(φ^{j-1}, φ^j)``, ``(A+1, m)`` each (``φ_A^j`` is not corrected: the natural
     rows are equations of level ``j+1``); no rates. Nonlinear rows carry the known part of
     each step's rows from the step before within a chunk (:func:`level_step_carried`), which
-    a chunk computes at its first step."""
+    a chunk computes at its first step. Constant blocks (linear rows) are computed and
+    factored once per compiled program, from the plan's steps and ``params``
+    (:meth:`prepared`)."""
+
+    def prepared(self, plan):
+        constants = level_constants(plan)
+        return plan if constants is None else dataclasses.replace(plan, constants=constants)
 
     def init(self, plan, first, second):
         return (first, second), None

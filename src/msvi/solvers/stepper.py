@@ -70,7 +70,8 @@ class Stepper(abc.ABC):
 
     Subclasses are frozen dataclasses (values: equal steppers share compiled programs).
     Besides the three methods of the contract, a stepper may override the hooks of the
-    driver: :meth:`chunk_carry` (what a chunk carries from its first step on),
+    driver: :meth:`prepared` (what the steps of a compiled program share, computed once from
+    the plan), :meth:`chunk_carry` (what a chunk carries from its first step on),
     :meth:`last_node` (a value of ``φ_A^N`` completed after the march), :meth:`rebuilt` (the
     state at a level from the history), :meth:`checkpoint`, :meth:`check_resume` and
     :meth:`restored` (progress reports and resumption)."""
@@ -88,6 +89,12 @@ class Stepper(abc.ABC):
         """The level ``φ^j`` of a state at level ``j``."""
 
     # -- hooks with defaults ---------------------------------------------------------------
+
+    def prepared(self, plan):
+        """The plan with what every step of a compiled program shares, computed from the
+        plan's data (traced) at the start of the program (the vector-space rectangle: its
+        constant blocks and their factors); by default the plan itself."""
+        return plan
 
     def chunk_carry(self, plan, state, j):
         """What a chunk starting at step ``j`` from ``state`` carries into its first step
