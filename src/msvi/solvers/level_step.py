@@ -83,8 +83,8 @@ __all__ = ["Constants", "carries_known", "covers_both_levels", "known_part", "le
            "level_step", "level_step_carried"]
 
 DENSE_LIMIT = 256
-"""Most unknowns ``(A+1) m`` for which a constant Jacobian is inverted once, at the plan: the
-product with a dense inverse is then cheaper than a tridiagonal solve."""
+"""Most unknowns ``(A+1) m`` for which a constant Jacobian is inverted (once per compiled
+program): the product with a dense inverse is then cheaper than a tridiagonal solve."""
 
 
 def covers_both_levels(cell) -> bool:
