@@ -266,15 +266,16 @@ def show(folder: Path) -> None:
 def plot(folder: Path) -> None:
     """Redraw the figures of a run in FOLDER from its solution.nc alone (a static run's
     equilibrium.png from its equilibrium.nc)."""
+    import os
+
     from .io.results import read_netcdf
     from .plots import plot_all, plot_equilibrium
 
-    import os
-
     path = _results_folder(folder) / "solution.nc"
     static = path.with_name("equilibrium.nc")
+    draw = plot_all
     if not path.exists() and static.is_file():
-        path, plot_all = static, lambda ds, out: [plot_equilibrium(ds, out / "equilibrium.png")]
+        path, draw = static, lambda ds, out: [plot_equilibrium(ds, out / "equilibrium.png")]
     if not path.exists():
         _fail(f"{path} does not exist (the run stopped before any result)", 2)
     if not path.is_file():
@@ -295,7 +296,7 @@ def plot(folder: Path) -> None:
     if not os.access(folder, os.W_OK | os.X_OK):
         _fail(f"{folder} is not writable: the figures cannot be drawn there", 2)
     try:
-        figures = plot_all(dataset, folder)
+        figures = draw(dataset, folder)
     except OSError as exc:
         _fail(f"cannot write the figures into {folder}: {exc.strerror or exc}", 2)
     except (KeyError, ValueError, IndexError, TypeError) as exc:

@@ -82,8 +82,8 @@ def _kept(k: int, level: str) -> str:
     """What the outputs of a march cut before the level (slice) ``k`` hold."""
     unit = level.split()[0]
     if k <= 2:
-        return (f"only the initial data precede it: no solution.nc, figures or ParaView files "
-                f"are written")
+        return ("only the initial data precede it: no solution.nc, figures or ParaView files "
+                "are written")
     return f"the outputs hold the {k} {unit}s before it"
 
 
