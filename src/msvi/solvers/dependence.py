@@ -9,9 +9,11 @@ equations of ``jit``, ``closed_call``, ``remat`` and custom-derivative calls are
 inside; every other equation (loops, conditionals, custom calls) makes each of its outputs
 depend on all of its inputs.
 
-The level step uses it at plan time: if the Jacobian blocks of a cell's rows do not depend on
-the values of the next level, the rows are affine in them and one Newton correction solves
-them; if the blocks depend on no value and no step index, they are computed once.
+The level step uses it once per static plan, on one cell traced with its values, step index,
+steps and parameters abstract: if the Jacobian blocks of a cell's rows do not depend on the
+values of the next level, the rows are affine in them and one Newton correction solves them;
+if the blocks depend on no value and no step index, they are computed once per compiled
+program; a coupling block that depends on nothing at all is a constant, evaluated there.
 """
 
 from __future__ import annotations
