@@ -467,16 +467,16 @@ class _Level:
         return self.assemble(u, self.cell_quantities(u))
 
 
-def _iterate(plan, st: _Structure, level: _Level, guess, constants=None):
+def _iterate(plan, st: _Structure, level: _Level, guess):
     """Correct and test until every row passes (at most ``max_iter`` evaluations); returns
-    ``(u, converged, rel, evaluations)``, ``u`` the last level tested. ``constants``: the
-    :func:`level_constants` of constant blocks."""
+    ``(u, converged, rel, evaluations)``, ``u`` the last level tested (constant blocks: the
+    plan's ``constants``)."""
     if not st.linear:
         res = _iterate_nonlinear(plan, level, guess)
         return res.z, res.converged, res.residual, res.iterations
     rtol, max_iter = plan.rtol, plan.max_iter
     if st.constant:
-        factors, row_sums = constants, constants.row_sums
+        factors, row_sums = plan.constants, plan.constants.row_sums
         e, s = level.rows(guess)
     else:
         e, s, bands = level.full(guess)
@@ -525,22 +525,22 @@ def _iterate_nonlinear(plan, level: _Level, guess, carry: bool = False):
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
-def _solve(st: _Structure, plan, constants, prev, cur, target, j):
-    """The level solve ``(plan, constants, φ^{j-1}, φ^j, b^{j+1}, j) -> (φ^{j+1}, ok, rel,
+def _solve(st: _Structure, plan, prev, cur, target, j):
+    """The level solve ``(plan, φ^{j-1}, φ^j, b^{j+1}, j) -> (φ^{j+1}, ok, rel,
     evaluations)``, with the derivative of the implicit function at the solution:
     ``δu = -J(u)^{-1} (∂R/∂(plan, φ^{j-1}, φ^j, b) · δ)``. The plan is an argument, not a
-    closure: its steps and ``params`` may be traced, and are differentiated (``constants``,
-    computed from the plan, only solve: their tangents are those of the plan's)."""
+    closure: its steps and ``params`` may be traced, and are differentiated (its
+    ``constants``, computed from them, only solve: the tangent is that of the rows)."""
     level = _Level(plan, prev, cur, target, j, store=not st.linear)
     guess = jnp.where(level.fixed[:, None], target, 2.0 * cur - prev)
-    u, ok, rel, it = _iterate(plan, st, level, guess, constants)
+    u, ok, rel, it = _iterate(plan, st, level, guess)
     return u, ok.astype(jnp.float64), rel, it.astype(jnp.float64)
 
 
 @_solve.defjvp
 def _solve_jvp(st, primals, tangents):
-    plan, constants, prev, cur, target, j = primals
-    d_plan, _, d_prev, d_cur, d_target, _ = tangents
+    plan, prev, cur, target, j = primals
+    d_plan, d_prev, d_cur, d_target, _ = tangents
     out = _solve(st, *primals)
     u = out[0]
 
@@ -549,7 +549,7 @@ def _solve_jvp(st, primals, tangents):
 
     _, d_rows = jax.jvp(rows, (plan, prev, cur, target), (d_plan, d_prev, d_cur, d_target))
     if st.constant:
-        du = -_correction(st, constants, d_rows)
+        du = -_correction(st, plan.constants, d_rows)
     else:
         _, _, bands = _Level(plan, prev, cur, target, j, store=not st.linear).full(u)
         du = -block_tridiagonal_solve(*bands, d_rows)
@@ -586,11 +586,10 @@ def level_step(plan, prev, cur, j, left_vals, right_vals, details: bool = False,
     (:func:`level_constants`), computed here where the plan has none. Differentiable in
     every argument and in the plan's data, by the implicit function."""
     st = _structure(plan)
-    constants = getattr(plan, "constants", None)
-    if st.constant and constants is None:
-        constants = level_constants(plan)
+    if st.constant and plan.constants is None:
+        plan = dataclasses.replace(plan, constants=level_constants(plan))
     target, fixed = _target(plan, cur, j, left_vals, right_vals)
-    u, converged, rel, it = _solve(st, plan, constants, prev, cur, target, j)
+    u, converged, rel, it = _solve(st, plan, prev, cur, target, j)
     converged, it = converged > 0.5, it.astype(jnp.int32)
     return _outputs(cur, u, converged, rel, it, fixed, details, nodes)
 
