@@ -28,6 +28,7 @@ density with some of ``E``, ``G``, ``ρ`` identified, observed at chosen nodes.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Sequence
 
 import jax
@@ -38,7 +39,16 @@ import scipy.optimize
 from .flows import time_flow
 from .models.beam.params import section_params
 
-__all__ = ["Fit", "beam_parameters", "least_squares"]
+__all__ = ["FAST_COMPILE", "Fit", "beam_parameters", "least_squares"]
+
+#: The compiler options of the Jacobian's program in :func:`least_squares` by default: XLA's
+#: classic CPU emitters in place of its fusion emitters (an option of XLA's CPU compiler).
+#: The program of a fit is compiled once and run a few dozen times, and for a short march its
+#: compilation is most of the fit: for the 20-element, 1000-step cantilever of
+#: ``benchmarks/gradients.py`` (one core) it compiles in 6.5 to 7.0 s against 10.4 to 11.6 s
+#: and runs in 37 to 40 ms against 32 to 53 ms (docs/inverse.md). Pass
+#: ``compiler_options=None`` for XLA's defaults (a long march, whose run time dominates).
+FAST_COMPILE = {"xla_cpu_use_fusion_emitters": False}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,12 +89,15 @@ class Fit:
 
 def least_squares(model: Callable[[jax.Array], jax.Array], data, start: dict[str, float], *,
                   xtol: float = 1e-15, ftol: float = 1e-15, gtol: float = 1e-15,
-                  max_evaluations: int = 200) -> Fit:
+                  max_evaluations: int = 200,
+                  compiler_options: dict | None = FAST_COMPILE) -> Fit:
     """Fit ``model(θ) ≈ data`` (any shapes; ``θ: (p,)`` in the order of ``start``) by
     Levenberg–Marquardt from ``start`` (``{name: value}``, nonzero values: they set the units
     of the unknowns). Refuses non-finite data and a model whose output does not have the
     data's shape; a model that returns non-finite values at some iterate (a march that
-    failed) makes the solver step back. See the module docstring for the covariance."""
+    failed) makes the solver step back. ``compiler_options``: XLA's options for the compiled
+    value and Jacobian of the model (:data:`FAST_COMPILE` by default; ``None``: XLA's
+    defaults). See the module docstring for the covariance."""
     names = tuple(start)
     theta0 = np.array([float(start[n]) for n in names])
     if not names:
@@ -108,7 +121,7 @@ def least_squares(model: Callable[[jax.Array], jax.Array], data, start: dict[str
         raise ValueError(f"least_squares: the model returns {shape[0]} values, the data have "
                          f"{target.size} (shape {data.shape})")
 
-    @jax.jit
+    @functools.partial(jax.jit, compiler_options=compiler_options)
     def value_and_jacobian(x):
         jac, r = jax.jacfwd(lambda x: (residual(x),) * 2, has_aux=True)(x)
         return r, jac
