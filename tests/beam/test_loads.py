@@ -253,3 +253,36 @@ def test_gradient_with_respect_to_a_load_and_a_damping_coefficient():
         fd = (float(tip(p + e)) - float(tip(p - e))) / (2 * h)
         assert abs(grad[k] - fd) <= 1e-6 * abs(fd), (k, grad[k], fd)
     assert abs(grad[0]) > 0 and grad[1] != 0
+
+
+def test_derivative_through_the_implicit_damping_of_the_time_midpoint_march():
+    """The time-midpoint march takes its damping inside the level solve (at the rates centred
+    on the level, msvi.lie.forcing): the derivative of the final tip height of a damped
+    cantilever under a tip force, through msvi.flows.time_flow, with respect to the
+    Kelvin–Voigt coefficient β and the force (forward mode through the level solve's
+    implicit function, whose rows and blocks hold the damping), agrees with central
+    differences to 1e-6 (measured 6.3e-9 and 2.5e-9; with the damping's blocks left out of
+    the tangent solve it does not)."""
+    from msvi.flows import time_flow
+
+    A, N, ds, dt = 4, 30, 0.025, 5e-4
+    grid = Grid(N=N, A=A, dt=dt, ds=ds)
+    beam = Beam(RUBBER, SECTION, quadrature="time-midpoint")
+    g0 = jnp.asarray(straight(A, ds))
+
+    def tip(p):
+        loads = BeamLoads(point=(PointLoad(A, force=jnp.stack([0.0, p[1], 0.0])),),
+                          damping=Damping(stiffness=p[0]))
+        out = time_flow(beam.lagrangian, grid, g0, g0, left=CLAMP, forcing=loads, rtol=1e-14)
+        return jnp.where(out.converged, out.field[-1, -1, 1, 3], jnp.nan)
+
+    p = jnp.array([2e-3, 0.02])
+    value = jax.jit(tip)
+    derivative = jax.jit(lambda p, v: jax.jvp(tip, (p,), (v,))[1])
+    for k, h in enumerate((1e-6, 1e-4)):
+        e = np.zeros(2)
+        e[k] = 1.0
+        d = float(derivative(p, jnp.asarray(e)))
+        fd = (float(value(p + h * e)) - float(value(p - h * e))) / (2 * h)
+        assert np.isfinite(d) and d != 0.0
+        assert abs(d - fd) <= 1e-6 * abs(fd), (k, d, fd)

@@ -48,7 +48,7 @@ def first_level(beam, grid, g0, g1, rtol=1e-12):
     g, group, tau = state.g, lag.group, lag.retraction
     target_xi = tau.tau_inv(group.compose(group.inverse(g), g.at[0].set(g0[0]))) / grid.dt
     equation, blocks, _, noise = rm._banded_functions(plan, g, state.known, state.known_scale,
-                                                      target_xi)
+                                                      target_xi, state.xi_prev, grid.t0)
     guess = state.xi_prev.at[0].set(target_xi[0])
     return jax.jit(equation), jax.jit(blocks), jax.jit(noise), guess
 

@@ -10,14 +10,17 @@ import pytest
 from msvi.grid import RECTANGLE
 from msvi.lie.rectangle import rectangle_momentum_maps
 from msvi.models.beam.diagnostics import time_energy
+from msvi.models.beam.loads import work
 from msvi.models.beam.scenarios import SPECS, build
 from msvi.structure.evolution import time_momenta
 
 DT, STEPS = 1e-3, 200
 
 
-def steel(name, quadrature):
+def steel(name, quadrature, damping=None):
     spec = copy.deepcopy(SPECS[name])
+    if damping is not None:
+        spec["damping"] = damping
     if name == "free-beam":           # released at rest from a uniform curvature of 0.3/m
         spec["initial"]["strain"] = [0.3, 0.0, 0.0, 0.0, 0.0, 1.0]
         spec["initial"]["velocity"] = [0.0] * 6
@@ -87,3 +90,31 @@ def test_steel_cantilever_under_gravity():
     static = m.rho * s.A * 9.81 * 0.8 ** 4 / (8 * m.E * s.I1)
     drop = -(sol.phi[:, -1, 2, 3] - sol.phi[0, -1, 2, 3]).min()
     assert 1.5 * static <= drop <= 2.2 * static, (drop, static)
+
+
+@pytest.mark.parametrize("free", ["time-midpoint"], indirect=True)
+def test_kelvin_voigt_damping_at_the_implicit_step(free):
+    """The free steel beam of the fixture with a Kelvin–Voigt damping of β = 1e-4 s (the
+    damping ratio of a mode of frequency ω is βω/2), at the same Δt = 1e-3: the level solve
+    takes the viscous stress at the strain rates centred on its level (msvi.lie.forcing), and
+    every step converges (with the strain rates of the previous step the stiffest modes grow
+    by about 1 + sqrt(8β/Δt) per step and the level solve failed at step 7). The damping is
+    internal: the momentum map J_L^+ stays constant to 1e-12 of its terms (measured 3.6e-14).
+    Its work is negative at every step (measured at most -4.1e-6 J), and the energy lost,
+    6.27 of 6.30 J, equals the accumulated work up to the undamped march's own energy
+    oscillation on the same grid (measured 5.1e-3 J against 1.1e-1 J)."""
+    undamped_scenario, undamped = free
+    scenario, sol = steel("free-beam", "time-midpoint", damping={"stiffness": 1e-4})
+    assert float(sol.residual.max()) <= 1.0
+    lag, grid, g, xi = scenario.beam.lagrangian, scenario.grid, sol.phi, sol.info["xi"]
+    Jm, Jp, scale = (np.asarray(x) for x in time_momenta(
+        rectangle_momentum_maps(lag, grid, g, xi=xi), RECTANGLE))
+    assert np.abs(Jp - Jp[0]).max() <= 1e-12 * scale.max()
+    W = work(lag, grid, scenario.options["forcing"], g)
+    assert np.all(W < 0), W.max()
+    E = time_energy(scenario.beam, grid, g)
+    E_undamped = time_energy(undamped_scenario.beam, grid, undamped.phi)
+    oscillation = np.abs(E_undamped - E_undamped[0]).max()
+    balance = E - E[0] - np.concatenate([[0.0], np.cumsum(W)])
+    assert np.abs(balance).max() <= oscillation, (np.abs(balance).max(), oscillation)
+    assert E[0] - E[-1] >= 50 * oscillation

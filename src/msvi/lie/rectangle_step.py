@@ -60,6 +60,7 @@ from ..grid import Grid
 from ..pytree import register
 from ..solvers.banded import (
     ChordJacobian,
+    banded_jacobian,
     block_tridiagonal_solve,
     chord_banded,
     chord_jacobian_shape,
@@ -67,7 +68,7 @@ from ..solvers.banded import (
 from ..solvers.newton import newton_blocks
 from ..solvers.stepper import Step, Stepper
 from .equations import level_strains, relative_rates
-from .forcing import Forcing, space_weights
+from .forcing import Forcing, centred_rates, space_weights
 from .rectangle import LieRectangleLagrangian
 from .rectangle_march_state import RectangleMarchState, check_rectangle_resume
 from .triangle_step import orthonormalize
@@ -109,7 +110,15 @@ class RectanglePlan:
     def local(self) -> bool:
         """Trapezoidal cells of a split density: every row of a level involves its own node's
         velocity only, so the level is solved node by node (block-diagonal Newton)."""
-        return self.lagrangian.quadrature == "trapezoidal" and self.lagrangian.split
+        return not centred_rates(self.lagrangian)
+
+    @property
+    def implicit_forcing(self) -> bool:
+        """The forces are part of the banded level solve, at the rates centred on the level
+        (:mod:`msvi.lie.forcing`, "Rates of the implicit marches"): a forcing that
+        :attr:`~msvi.lie.forcing.Forcing.takes_rates`, on a banded level."""
+        return (self.forcing is not None and self.forcing.takes_rates
+                and not self.local and not self.closed_form)
 
 
 register(RectanglePlan, data=("lagrangian", "grid", "forcing"),
@@ -281,12 +290,55 @@ def _banded_cells(plan: RectanglePlan, g):
     return lean, full, lean_at, strain, constants
 
 
-def _banded_functions(plan: RectanglePlan, g, known, known_scale, target_xi):
+def _centred_forces(plan: RectanglePlan, g, xi_prev, t, strain, constants):
+    """``(force, sensitivity)`` of the forces at the rates centred on level ``j``
+    (:func:`_banded_functions`): ``force(ξ) -> Δt f^j`` ``(A+1, dim)`` for the velocities
+    ``ξ = ξ^j`` of the level solve, and ``sensitivity(ξ) -> Σ |∂(Δt f_a^j)/∂η^{j+1}| |η^{j+1}|``,
+    the magnitude of their dependence on the new strains (the rounding floor)."""
+    lag, grid = plan.lagrangian, plan.grid
+    group, tau = lag.group, lag.retraction
+    dt, ds = grid.dt, grid.ds
+    rel0, eta0 = constants[2], constants[3]
+    weights = space_weights("rectangle", grid.A)
+
+    def before(x0, x1, r0):          # η^{j-1} of the levels g^{j-1} = g^j τ(Δt ξ^{j-1})^{-1}
+        t0, t1 = tau.tau(dt * x0), tau.tau(dt * x1)
+        return tau.tau_inv(group.compose(group.compose(t0, r0), group.inverse(t1))) / ds
+
+    eta_before = jax.vmap(before)(xi_prev[:-1], xi_prev[1:], rel0)
+
+    def at(x, eta_next):
+        rate = (eta_next - eta_before) / (2.0 * dt)
+        return dt * plan.forcing.at_rates(lag, grid, g, t, weights, 0.5 * (xi_prev + x), eta0,
+                                          rate)
+
+    def next_strains(x):
+        return jax.vmap(strain)(x[:-1], x[1:], rel0)
+
+    def force(x):
+        return at(x, next_strains(x))
+
+    def sensitivity(x):
+        eta_next = next_strains(x)
+        jac = jax.jacfwd(lambda e: at(x, e))(eta_next)            # (A+1, dim, A, dim)
+        return jnp.einsum("aisk,sk->ai", jnp.abs(jac), jnp.abs(eta_next))
+
+    return force, sensitivity
+
+
+def _banded_functions(plan: RectanglePlan, g, known, known_scale, target_xi, xi_prev, t):
     """``(equation, blocks, carry, noise)`` of the banded level solve at the level ``g = g^j``:
     ``equation(z) -> (R, S)`` the rows of level ``j`` and their scales, ``blocks(z) -> (L, D,
     U)`` their Jacobian blocks ``∂R_a/∂ξ_{a'}`` (``2 dim`` forward-mode products per cell,
     ``T^{00}`` of cell ``a`` in row ``a``, ``T^{01}`` in row ``a + 1``), ``carry(z)`` the
     partials ``T^{1q}`` of the strip and their magnitudes, carried to the next step.
+
+    With :attr:`RectanglePlan.implicit_forcing`, the rows are those of the discrete
+    Lagrange–d'Alembert principle with the forces at the centred rates, ``R_a^j + Δt f_a^j``,
+    ``f^j = at_rates(g^j, t_j, (ξ^{j-1} + ξ^j)/2, η^j, (η^{j+1} - η^{j-1})/(2Δt))`` (``xi_prev =
+    ξ^{j-1}``, ``t = t_j``; the strains of the levels ``j ± 1`` from relative elements, as
+    ``η^{j+1}`` of the cells), and their blocks include those of ``Δt f^j`` (``3 dim`` colored
+    forward-mode products), their floor the rounding of ``η^{j+1}`` in the forces.
 
     ``noise(z)``: the rounding floor ``4 ε Σ |∂R_a/∂η_1| |η_1|`` of each component of the
     rows (summed over the two cells of row ``a``), which the chord iteration adds to its test.
@@ -298,9 +350,8 @@ def _banded_functions(plan: RectanglePlan, g, known, known_scale, target_xi):
     ``S_a`` (the magnitudes of the bending terms of a small motion, ``1.3e-5``), and the
     floor, ``2 ε Δt EA = 9.1e-15`` at an interior row, is what lets that level pass; the
     other components are still tested against ``rtol S_a``."""
-    d = plan.lagrangian.dim
-    fixed = np.array([not plan.left_natural] + [False] * (plan.grid.A - 1)
-                     + [not plan.right_natural])
+    d, A = plan.lagrangian.dim, plan.grid.A
+    fixed = np.array([not plan.left_natural] + [False] * (A - 1) + [not plan.right_natural])
     fixed_col = fixed[:, None]
     free = ~fixed
     keep_lower = free & np.roll(free, 1)
@@ -309,21 +360,34 @@ def _banded_functions(plan: RectanglePlan, g, known, known_scale, target_xi):
     cells = jax.vmap(lean)
     cell_jac = jax.vmap(jax.jacfwd(lambda x0, x1, *c: lean(x0, x1, *c)[0], argnums=(0, 1)))
     cell_sens = jax.vmap(jax.jacfwd(lambda sh, x0, x1, *c: lean_at(x0, x1, sh, *c)[0]))
+    forced = plan.implicit_forcing
+    if forced:
+        force, force_sens = _centred_forces(plan, g, xi_prev, t, strain, constants)
+
+    def free_values(z):
+        return jnp.where(fixed_col, target_xi, z)
 
     def equation(z):
-        x = jnp.where(fixed_col, target_xi, z)
+        x = free_values(z)
         (t0, t2), (s0, s2) = cells(x[:-1], x[1:], *constants)
-        rows = jnp.where(fixed_col, z - target_xi, _place(t0, t2) + known)
-        scale = jnp.where(fixed, 0.0, jnp.max(_place(s0, s2) + known_scale, axis=1))
+        value, size = _place(t0, t2) + known, _place(s0, s2) + known_scale
+        if forced:
+            f = force(x)
+            value, size = value + f, size + jnp.abs(f)
+        rows = jnp.where(fixed_col, z - target_xi, value)
+        scale = jnp.where(fixed, 0.0, jnp.max(size, axis=1))
         return rows, scale
 
     def blocks(z):
-        x = jnp.where(fixed_col, target_xi, z)
+        x = free_values(z)
         (j00, j01), (j20, j21) = cell_jac(x[:-1], x[1:], *constants)
         zero = jnp.zeros((1, d, d))
         lower = jnp.concatenate([zero, j20])
         diag = jnp.concatenate([j00, zero]) + jnp.concatenate([zero, j21])
         upper = jnp.concatenate([j01, zero])
+        if forced:
+            fl, fd, fu = banded_jacobian(lambda v: jax.jvp(force, (x,), (v,))[1], A + 1, d)
+            lower, diag, upper = lower + fl, diag + fd, upper + fu
         return (jnp.where(keep_lower[:, None, None], lower, 0.0),
                 jnp.where(free[:, None, None], diag, jnp.eye(d)),
                 jnp.where(keep_upper[:, None, None], upper, 0.0))
@@ -331,11 +395,13 @@ def _banded_functions(plan: RectanglePlan, g, known, known_scale, target_xi):
     def noise(z):
         # the rounding floor of the rows from that of the new strain η_1 (near E6 for a beam:
         # ε |η_1| in its axial component), 4 ε |∂R/∂η_1| |η_1|
-        x = jnp.where(fixed_col, target_xi, z)
-        k0, k2 = cell_sens(jnp.zeros((plan.grid.A, d)), x[:-1], x[1:], *constants)
+        x = free_values(z)
+        k0, k2 = cell_sens(jnp.zeros((A, d)), x[:-1], x[1:], *constants)
         size = jnp.abs(jax.vmap(strain)(x[:-1], x[1:], constants[2]))[:, None, :]
         floor = 4.0 * _EPS * _place(jnp.sum(jnp.abs(k0) * size, axis=2),
                                     jnp.sum(jnp.abs(k2) * size, axis=2))
+        if forced:
+            floor = floor + 4.0 * _EPS * force_sens(x)
         return jnp.where(fixed_col, 0.0, floor)
 
     def carry(z):
@@ -347,9 +413,10 @@ def _banded_functions(plan: RectanglePlan, g, known, known_scale, target_xi):
 
 
 @jax.custom_jvp
-def _banded_solve(plan, g, known, known_scale, target_xi, guess, jacobian, refactor):
-    """The banded level solve ``(plan, g^j, known, |known|, ξ_target, guess, jacobian,
-    refactor) -> (ξ, T^{1q}, |T^{1q}|, converged, rel, iterations, jacobian)`` by
+def _banded_solve(plan, g, known, known_scale, target_xi, xi_prev, t, guess, jacobian,
+                  refactor):
+    """The banded level solve ``(plan, g^j, known, |known|, ξ_target, ξ^{j-1}, t_j, guess,
+    jacobian, refactor) -> (ξ, T^{1q}, |T^{1q}|, converged, rel, iterations, jacobian)`` by
     :func:`msvi.solvers.banded.chord_banded` (``jacobian``: the factored Jacobian of an
     earlier step, used unless ``refactor``; the result's is the last one factored), with the
     blocks ``∂R_a/∂ξ_{a'}`` from forward-mode derivatives of each cell (``2 dim`` products per cell,
@@ -358,7 +425,8 @@ def _banded_solve(plan, g, known, known_scale, target_xi, guess, jacobian, refac
     solution, a ``custom_jvp`` whose tangent solve is linear in ``δp``), as the iteration stops
     at the tested iterate. The plan is an argument, not a closure: its steps and ``params``
     may be traced, and are differentiated."""
-    equation, blocks, carry, noise = _banded_functions(plan, g, known, known_scale, target_xi)
+    equation, blocks, carry, noise = _banded_functions(plan, g, known, known_scale, target_xi,
+                                                       xi_prev, t)
     res = chord_banded(equation, blocks, guess, plan.rtol, plan.max_iter, globalized=True,
                        noise=noise(guess), jacobian=jacobian, refactor=refactor)
     up, up_scale = carry(res.z)
@@ -368,20 +436,21 @@ def _banded_solve(plan, g, known, known_scale, target_xi, guess, jacobian, refac
 
 @_banded_solve.defjvp
 def _banded_solve_jvp(primals, tangents):
-    plan, g, known, known_scale, target_xi, *_ = primals
-    dplan, dg, dknown, dscale, dtarget, *_ = tangents
+    plan, g, known, known_scale, target_xi, xi_prev, t, *_ = primals
+    dplan, dg, dknown, dscale, dtarget, dxi_prev, dt_j, *_ = tangents
     out = _banded_solve(*primals)
     z = out[0]
 
-    def rows(plan, g, known, target_xi):
-        return _banded_functions(plan, g, known, known_scale, target_xi)[0](z)[0]
+    def rows(plan, g, known, target_xi, xi_prev, t):
+        return _banded_functions(plan, g, known, known_scale, target_xi, xi_prev, t)[0](z)[0]
 
-    _, d_rows = jax.jvp(rows, (plan, g, known, target_xi), (dplan, dg, dknown, dtarget))
-    blocks = _banded_functions(plan, g, known, known_scale, target_xi)[1]
+    _, d_rows = jax.jvp(rows, (plan, g, known, target_xi, xi_prev, t),
+                        (dplan, dg, dknown, dtarget, dxi_prev, dt_j))
+    blocks = _banded_functions(plan, g, known, known_scale, target_xi, xi_prev, t)[1]
     dz = -block_tridiagonal_solve(*blocks(z), d_rows)
 
     def up(plan, z, g, known_scale, target_xi):
-        return _banded_functions(plan, g, known, known_scale, target_xi)[2](z)
+        return _banded_functions(plan, g, known, known_scale, target_xi, xi_prev, t)[2](z)
 
     _, (d_up, d_up_scale) = jax.jvp(up, (plan, z, g, known_scale, target_xi),
                                     (dplan, dz, dg, dscale, dtarget))
@@ -398,7 +467,7 @@ def forced_state(plan: RectanglePlan, state: RectangleState, j) -> RectangleStat
     weighed by the rectangle's ``½, 1, ..., 1, ½``. Every solve of the level (node by node,
     banded, closed form) takes its rows' known part from the state, so they all solve the
     forced rows unchanged. Without forcing: ``state`` itself."""
-    if plan.forcing is None:
+    if plan.forcing is None or plan.implicit_forcing:
         return state
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
@@ -415,7 +484,7 @@ def _jacobian_placeholder(plan: RectanglePlan, state: RectangleState) -> ChordJa
     if plan.local:
         return None
     blocks = _banded_functions(plan, state.g, state.known, state.known_scale,
-                               state.xi_prev)[1]
+                               state.xi_prev, state.xi_prev, plan.grid.t0)[1]
     return chord_jacobian_shape(blocks, state.xi_prev)
 
 
@@ -441,7 +510,8 @@ def generic_step(plan: RectanglePlan, state: RectangleState, j, left_vals, right
     guess = jnp.where(fixed_col, target_xi, state.xi_prev)
     if not plan.local:
         z, up, up_scale, converged, residual, iterations, jacobian = _banded_solve(
-            plan, g, state.known, state.known_scale, target_xi, guess, jacobian, refactor)
+            plan, g, state.known, state.known_scale, target_xi, state.xi_prev,
+            grid.t0 + j * grid.dt, guess, jacobian, refactor)
         xi, high = level(z)
         ok = (converged > 0.5) | fixed
         rel = jnp.where(fixed, 0.0, residual)

@@ -22,11 +22,13 @@ frame ``(Λ_a^j)`` of the node), which enter the rows of level ``j`` as ``R_a^j 
   [s] are numbers or six per-component factors (angular first). A mode of frequency ``ω`` of
   the continuum gets the damping ratio ``α/(2ω) + βω/2``.
 
-The rates of the damping are those of the level's last step, ``ξ^{j-1}`` and
-``η̇^j = (η^j - η^{j-1})/Δt``, so that the force is known when level ``j+1`` is solved for: the
-triangle and trapezoidal marches stay explicit (with the condition ``α Δt``, ``β/Δt`` small
-against the scheme's own stability bound, as for any explicit damping) and the midpoint cells
-keep their level solve. Time-dependent loads are evaluated at ``t_j = t_0 + j Δt``.
+On the triangles and the trapezoidal rectangles the rates of the damping are those of the
+level's last step, ``ξ^{j-1}`` and ``η̇^j = (η^j - η^{j-1})/Δt``, so that the force is known
+when level ``j+1`` is solved for and the marches stay explicit (with the condition ``α Δt``,
+``β/Δt`` small against the scheme's own stability bound, as for any explicit damping). The
+midpoint and time-midpoint cells take them centred on the level, ``(ξ^{j-1} + ξ^j)/2`` and
+``(η^{j+1} - η^{j-1})/(2Δt)``, inside their level solve (:meth:`BeamLoads.at_rates`,
+:mod:`msvi.lie.forcing`): stable for every ``β`` and ``Δt``. Time-dependent loads are evaluated at ``t_j = t_0 + j Δt``.
 
 **Energy balance.** The work of the forces over the step from ``t_{j-½}`` to ``t_{j+½}`` is
 ``W_j = Δt Σ_a <f_a^j, (ξ_a^{j-1} + ξ_a^j)/2>`` (:func:`work`); the energy ``E_L`` of the
@@ -241,8 +243,26 @@ class BeamLoads(Forcing):
     def damping_only(self) -> BeamLoads:
         return BeamLoads((), (), self.damping)
 
+    @property
+    def takes_rates(self) -> bool:
+        """With damping: its forces are given at any rates (:meth:`at_rates`), which the
+        implicit marches take centred on the level (:mod:`msvi.lie.forcing`)."""
+        return self.damping is not None
+
     def nodal(self, lagrangian, grid, g_prev, g, t, weights):
-        """``f^j`` ``(A+1, 6)`` (module docstring)."""
+        """``f^j`` ``(A+1, 6)`` (module docstring): the damping at the backward rates
+        ``ξ^{j-1}``, ``(η^j - η^{j-1})/Δt``."""
+        if self.damping is None:
+            return self.at_rates(lagrangian, grid, g, t, weights, None, None, None)
+        eta = level_strains(lagrangian, g, grid.ds)
+        return self.at_rates(lagrangian, grid, g, t, weights,
+                             relative_rates(lagrangian, g_prev, g, grid.dt), eta,
+                             (eta - level_strains(lagrangian, g_prev, grid.ds)) / grid.dt)
+
+    def at_rates(self, lagrangian, grid, g, t, weights, xi, eta, eta_rate):
+        """``f^j`` ``(A+1, 6)`` at the level ``g`` with the damping at the velocities ``xi``
+        ``(A+1, 6)`` and the strain rates ``eta_rate`` of the strains ``eta`` ``(A, 6)``
+        (unused without damping)."""
         A = g.shape[0] - 1
         R = g[:, :3, :3]
         f = jnp.zeros((A + 1, 6))
@@ -261,11 +281,8 @@ class BeamLoads(Forcing):
                                            _body(R, F, load.follower)], axis=-1)
         if self.damping is not None:
             params = lagrangian.params
-            xi = relative_rates(lagrangian, g_prev, g, grid.dt)         # ξ^{j-1}
             per_length -= jnp.asarray(self.damping.mass) * params.inertia * xi
-            eta = level_strains(lagrangian, g, grid.ds)
-            rate = (eta - level_strains(lagrangian, g_prev, grid.ds)) / grid.dt
-            sigma = jnp.asarray(self.damping.stiffness) * params.stiffness * rate
+            sigma = jnp.asarray(self.damping.stiffness) * params.stiffness * eta_rate
             f += viscous_stress_forces(lagrangian, grid.ds, eta, sigma)
         return f + (weights * grid.ds)[:, None] * per_length
 
