@@ -26,15 +26,24 @@ force at the rates centred on level ``j`` instead, the mean velocity
 ``ξ̄_a^j = (ξ_a^{j-1} + ξ_a^j)/2`` and the strain rate ``η̇_a^j = (η_a^{j+1} - η_a^{j-1})/(2Δt)``,
 which involve the unknowns ``ξ^j`` of the level solve: a forcing whose
 :attr:`Forcing.takes_rates` is true gives its forces at any rates (:meth:`Forcing.at_rates`),
-and those marches put ``Δt f^j(ξ^j)`` in the rows they solve (with its Jacobian blocks). The
-backward rates make a Kelvin–Voigt stress an explicit damping of the stiffest modes, whose
-multipliers leave the unit circle on the implicit cells for any ``β > 0``: for a mode with
-``ωΔt ≫ 1`` the rows reduce to ``(x^{j+1} + 2x^j + x^{j-1})/4 + (β/Δt)(x^j - x^{j-1}) = 0``,
-with a root near ``-1 - sqrt(8β/Δt)``. With the centred rates they become
-``(x^{j+1} + 2x^j + x^{j-1})/4 + (β/2Δt)(x^{j+1} - x^{j-1}) = 0``, whose roots have the
-product ``(1 - 2β/Δt)/(1 + 2β/Δt)``: inside the unit circle for every ``β > 0`` and ``Δt``.
-In the linear limit the centred strain rate is the strain rate of the mean velocity, so a
-viscous stress does the work ``-Δt Δs Σ_a <β C η̇_a^j, η̇_a^j> ≤ 0`` over each step.
+and those marches put ``Δt f^j(ξ^j)`` in the rows they solve (with its Jacobian blocks).
+
+Why: for a linear mode of frequency ``ω`` of the midpoint cells with a Kelvin–Voigt stress
+``β K ẋ``, ``w = (ωΔt)²``, the backward rate gives the rows
+
+    (x^{j+1} - 2x^j + x^{j-1}) + (w/4)(x^{j+1} + 2x^j + x^{j-1}) + w (β/Δt)(x^j - x^{j-1}) = 0,
+
+whose characteristic polynomial is ``4 - 2wβ/Δt`` at ``λ = -1``: negative, with a multiplier
+below ``-1``, once ``β ω² Δt > 2``, which the stiff modes of a beam at a large step exceed for
+any ``β`` of use (it tends to ``-1 - sqrt(8β/Δt)`` as ``ωΔt → ∞``). The centred rate makes the
+last term ``w (β/2Δt)(x^{j+1} - x^{j-1})``: the polynomial is ``4`` at ``-1`` and ``w`` at
+``1``, and its constant coefficient ``1 + w/4 - wβ/2Δt`` is smaller in magnitude than its
+leading one ``1 + w/4 + wβ/2Δt``, so both multipliers lie inside the unit circle for every
+``β > 0``, ``Δt`` and ``ω`` (Jury's conditions). As ``ωΔt → ∞`` one of them tends to ``-1``:
+the centred rate does not see a mode that alternates from step to step, and the stiffest
+modes stay as little damped as the undamped cell leaves them. In the linear limit the
+centred strain rate is the strain rate of the mean velocity, so a viscous stress does the
+work ``-Δt Δs Σ_a <β C η̇_a^j, η̇_a^j> ≤ 0`` over each step.
 
 **Momentum balance.** For a ``G``-invariant density the discrete Noether theorem becomes the
 balance of the momentum map with the impulse of the forces: summing the rows of level ``j``

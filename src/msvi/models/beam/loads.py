@@ -28,7 +28,8 @@ when level ``j+1`` is solved for and the marches stay explicit (with the conditi
 ``β/Δt`` small against the scheme's own stability bound, as for any explicit damping). The
 midpoint and time-midpoint cells take them centred on the level, ``(ξ^{j-1} + ξ^j)/2`` and
 ``(η^{j+1} - η^{j-1})/(2Δt)``, inside their level solve (:meth:`BeamLoads.at_rates`,
-:mod:`msvi.lie.forcing`): stable for every ``β`` and ``Δt``. Time-dependent loads are evaluated at ``t_j = t_0 + j Δt``.
+:mod:`msvi.lie.forcing`): linearly stable for every ``β`` and ``Δt``. Time-dependent loads are
+evaluated at ``t_j = t_0 + j Δt``.
 
 **Energy balance.** The work of the forces over the step from ``t_{j-½}`` to ``t_{j+½}`` is
 ``W_j = Δt Σ_a <f_a^j, (ξ_a^{j-1} + ξ_a^j)/2>`` (:func:`work`); the energy ``E_L`` of the
