@@ -97,12 +97,13 @@ def test_kelvin_voigt_damping_at_the_implicit_step(free):
     """The free steel beam of the fixture with a Kelvin–Voigt damping of β = 1e-4 s (the
     damping ratio of a mode of frequency ω is βω/2), at the same Δt = 1e-3: the level solve
     takes the viscous stress at the strain rates centred on its level (msvi.lie.forcing), and
-    every step converges (with the strain rates of the previous step, an explicit damping with
-    a multiplier below -1 on the modes with βω²Δt > 2, the level solve failed at step 7). The damping is
-    internal: the momentum map J_L^+ stays constant to 1e-12 of its terms (measured 3.6e-14).
-    Its work is negative at every step (measured at most -4.1e-6 J), and the energy lost,
-    6.27 of 6.30 J, equals the accumulated work up to the undamped march's own energy
-    oscillation on the same grid (measured 5.1e-3 J against 1.1e-1 J)."""
+    every step converges (with the strain rates of the previous step, an explicit damping
+    with a multiplier below -1 on the modes with βω²Δt > 2, the level solve failed at
+    step 7). The damping is internal: the momentum map J_L^+ stays constant to 1e-12 of its
+    terms (measured 3.6e-14). Its work is negative at every step (measured at most
+    -4.1e-6 J), and the energy lost, 6.27 of 6.30 J, equals the accumulated work up to the
+    undamped march's own energy oscillation on the same grid (measured 5.1e-3 J against
+    1.1e-1 J)."""
     undamped_scenario, undamped = free
     scenario, sol = steel("free-beam", "time-midpoint", damping={"stiffness": 1e-4})
     assert float(sol.residual.max()) <= 1.0

@@ -1,5 +1,5 @@
 r"""Static equilibrium of a cantilever: the discrete beam (5.1) at rest under gravity and
-loads, by Newton's method in the strains with load continuation.
+loads, by a Newton (chord) iteration in the strains with load continuation.
 
 At rest the kinetic energy vanishes and every cell of a level sees the same strains, so the
 static problem of the discrete beam differs between the cells only in the weights of its
@@ -32,12 +32,19 @@ and their Jacobian (dense, ``6A x 6A``, forward mode) are compiled once per ``A`
 material, the grid step and the loads are data.
 
 **Load continuation.** The loads are applied as ``λ (F, f, m)`` for ``λ = 1/K, 2/K, ..., 1``,
-each load step solved by Newton's method from the equilibrium of the last. A step that does
-not converge in ``max_iter`` iterations is bisected (up to ``max_bisections`` times, each
-reported in :attr:`StaticSolution.load_factors`); one that still fails raises
-:class:`~msvi.errors.NewtonError` naming the node of the worst row and its residual, with the
-equilibria reached so far kept in ``.phi``. Convergence: ``max |R| <= rtol S`` with ``S``
-the largest magnitude of the internal and the external terms of the rows.
+each load step solved from the equilibrium of the last by the chord (simplified Newton)
+iteration ``e ← e - J^{-1} R(e)``. The Jacobian ``J`` is factored (LU) at the first iterate
+of the solve, and again at the iterate after any iteration in which the relative residual
+fell by less than :data:`REFRESH` (the step from that iterate is then Newton's); a load step
+starts with the factors of the last. The Jacobian costs ``6A`` forward-mode products of the
+rows, a row evaluation and a solve with the factors one each (at ``A = 160``: 0.49 s against
+6 ms), so that a few chord steps cost less than one Newton step. A step that does not
+converge in ``max_iter`` iterations (evaluations of the rows) is bisected (up to
+``max_bisections`` times, each reported in :attr:`StaticSolution.load_factors`); one that
+still fails raises :class:`~msvi.errors.NewtonError` naming the node of the worst row and
+its residual, with the equilibria reached so far kept in ``.phi``. Convergence:
+``max |R| <= rtol S`` with ``S`` the largest magnitude of the internal and the external
+terms of the rows.
 """
 
 from __future__ import annotations
@@ -63,9 +70,9 @@ __all__ = ["StaticSolution", "cantilever_equilibrium", "straight_clamp"]
 @dataclasses.dataclass(frozen=True)
 class StaticSolution:
     """A static equilibrium: ``strain`` ``(A, 6)`` the deviations ``e_a = η_a - E6``;
-    ``load_factors`` the load steps ``λ`` solved (the last is 1), with their Newton
-    ``iterations``, final relative ``residual`` and equilibrium configurations ``path``
-    ``(K, A+1, 4, 4)``; :attr:`g` the last of them."""
+    ``load_factors`` the load steps ``λ`` solved (the last is 1), with their ``iterations``
+    (evaluations of the rows), final relative ``residual`` and equilibrium configurations
+    ``path`` ``(K, A+1, 4, 4)``; :attr:`g` the last of them."""
 
     strain: np.ndarray
     load_factors: np.ndarray
@@ -108,6 +115,12 @@ def _configuration(tau, g0, e, ds):
     return jnp.concatenate([g0[None], rest])
 
 
+@functools.partial(jax.jit, static_argnums=0)
+def _level(retraction, g0, e, ds):
+    """:func:`_configuration` compiled once per retraction and ``A`` (the equilibria kept)."""
+    return _configuration(retraction.tau, g0, e, ds)
+
+
 def _rows(tau, params: BeamParams, g0, e, ds, loads, forcing, factor, grid, weights):
     """``(R, S)``: the rows ``∂V/∂e - Q`` ``(A, 6)`` and the scale of their terms."""
     dead, follower = loads[:3], loads[3:]          # F (spatial); (m, f) (body frame)
@@ -140,15 +153,30 @@ def _rows(tau, params: BeamParams, g0, e, ds, loads, forcing, factor, grid, weig
     return rows, scale
 
 
+#: the chord iteration of a load step factors the Jacobian again where the relative residual
+#: fell by less than this factor in an iteration (as :func:`msvi.solvers.banded.chord_banded`)
+REFRESH = 0.25
+
+
 @functools.partial(jax.jit, static_argnums=0)
-def _newton_step(retraction, params, g0, e, ds, loads, forcing, factor, grid, weights):
-    """One Newton correction: ``(e - J^{-1} R, max|R|/S at e, row of the worst node)``."""
+def _factored_jacobian(retraction, params, g0, e, ds, loads, forcing, factor, grid, weights):
+    """The LU factors of the rows' Jacobian ``∂R/∂e`` at ``e`` (dense, ``6A x 6A``, from
+    ``6A`` forward-mode products)."""
     tau = retraction.tau
-    (rows, scale), jac = jax.linearize(
-        lambda x: _rows(tau, params, g0, x, ds, loads, forcing, factor, grid, weights), e)
+    _, jac = jax.linearize(
+        lambda x: _rows(tau, params, g0, x, ds, loads, forcing, factor, grid, weights)[0], e)
     n = e.size
-    dense = jax.vmap(lambda v: jac(v.reshape(e.shape))[0].ravel())(jnp.eye(n)).T
-    step = jnp.linalg.solve(dense, rows.ravel()).reshape(e.shape)
+    dense = jax.vmap(lambda v: jac(v.reshape(e.shape)).ravel())(jnp.eye(n)).T
+    return jax.scipy.linalg.lu_factor(dense)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _chord_step(retraction, params, g0, e, ds, loads, forcing, factor, grid, weights, lu):
+    """One correction with the factored Jacobian ``lu`` (of this or an earlier iterate):
+    ``(e - J^{-1} R(e), max|R|/S at e, row of the worst node)``."""
+    rows, scale = _rows(retraction.tau, params, g0, e, ds, loads, forcing, factor, grid,
+                        weights)
+    step = jax.scipy.linalg.lu_solve(lu, rows.ravel()).reshape(e.shape)
     worst = jnp.max(jnp.abs(rows), axis=1)
     rel = jnp.max(worst) / jnp.where(scale > 0, scale, 1.0)
     ok = jnp.all(jnp.isfinite(step))
@@ -208,32 +236,42 @@ def cantilever_equilibrium(beam: Beam, A: int, ds: float, *, tip_force=(0.0, 0.0
     weights = space_weights("triangle" if beam.quadrature == "triangle" else "rectangle",
                             int(A))
     g0 = jnp.asarray(straight_clamp() if clamp is None else clamp, dtype=jnp.float64)
-    tau = beam.retraction.tau
     e = jnp.zeros((int(A), 6))
     ds_ = jnp.asarray(float(ds))
     done, factors, iters, residuals, kept = 0.0, [], [], [], []
     increment = 1.0 / load_steps
-    bisections = 0
+    bisections, lu = 0, None
     while done < 1.0 - 1e-15:
         target = min(1.0, done + increment)
-        step_loads = jnp.asarray(target * tip)
-        trial, rel, node = e, np.inf, 0
+        step_loads, step_factor = jnp.asarray(target * tip), jnp.asarray(target)
+
+        def at(x, step_loads=step_loads, step_factor=step_factor):
+            return (beam.retraction, beam.params, g0, x, ds_, step_loads, forcing, step_factor,
+                    grid, weights)
+
+        trial, rel, node, last = e, np.inf, 0, np.inf
+        if lu is None:
+            lu = _factored_jacobian(*at(trial))
         for it in range(1, max_iter + 1):
-            nxt, rel, node = _newton_step(beam.retraction, beam.params, g0, trial, ds_,
-                                          step_loads, forcing, jnp.asarray(target), grid,
-                                          weights)
+            nxt, rel, node = _chord_step(*at(trial), lu)
             rel = float(rel)
             if rel <= rtol:
                 break
+            if not rel <= REFRESH * last:
+                # the step into this iterate contracted too little: Newton's step from it
+                lu = _factored_jacobian(*at(trial))
+                nxt, _, _ = _chord_step(*at(trial), lu)
+            last = rel
             trial = nxt
         if rel <= rtol:
             e, done = trial, target
             factors.append(target), iters.append(it), residuals.append(rel)
-            kept.append(np.asarray(_configuration(tau, g0, e, ds_)))
+            kept.append(np.asarray(_level(beam.retraction, g0, e, ds_)))
             continue
         bisections += 1
         if bisections > max_bisections:
-            phi = np.stack(kept) if kept else np.asarray(_configuration(tau, g0, e, ds_))[None]
+            phi = (np.stack(kept) if kept
+                   else np.asarray(_level(beam.retraction, g0, e, ds_))[None])
             raise NewtonError(
                 f"static solve failed at node (j, a) = (0, {int(node) + 1}) at load factor "
                 f"{target:.6g} after {max_iter} iterations and {max_bisections} bisections: "
@@ -241,5 +279,6 @@ def cantilever_equilibrium(beam: Beam, A: int, ds: float, *, tip_force=(0.0, 0.0
                 f"factors {[round(f, 6) for f in factors]} are kept in .phi",
                 node=(0, int(node) + 1), residual=rel, iterations=max_iter, phi=phi)
         increment /= 2.0
+        lu = None
     return StaticSolution(np.asarray(e), np.asarray(factors), np.asarray(iters),
                           np.asarray(residuals), np.stack(kept))
