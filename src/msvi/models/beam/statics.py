@@ -34,9 +34,10 @@ material, the grid step and the loads are data.
 **Load continuation.** The loads are applied as ``λ (F, f, m)`` for ``λ = 1/K, 2/K, ..., 1``,
 each load step solved from the equilibrium of the last by the chord (simplified Newton)
 iteration ``e ← e - J^{-1} R(e)``. The Jacobian ``J`` is factored (LU) at the first iterate
-of the solve, and again at the iterate after any iteration in which the relative residual
-fell by less than :data:`REFRESH` (the step from that iterate is then Newton's); a load step
-starts with the factors of the last. The Jacobian costs ``6A`` forward-mode products of the
+of the continuation, and again at any iterate whose relative residual is above
+:data:`REFRESH` times that of the iterate before it (the step from it is then Newton's); a
+load step starts with the factors of the last (after a bisection, with those of its first
+iterate). The Jacobian costs ``6A`` forward-mode products of the
 rows, a row evaluation and a solve with the factors one each (at ``A = 160``: 0.49 s against
 6 ms), so that a few chord steps cost less than one Newton step. A step that does not
 converge in ``max_iter`` iterations (evaluations of the rows) is bisected (up to
@@ -153,8 +154,8 @@ def _rows(tau, params: BeamParams, g0, e, ds, loads, forcing, factor, grid, weig
     return rows, scale
 
 
-#: the chord iteration of a load step factors the Jacobian again where the relative residual
-#: fell by less than this factor in an iteration (as :func:`msvi.solvers.banded.chord_banded`)
+#: the chord iteration of a load step factors the Jacobian again at an iterate whose relative
+#: residual is above this fraction of the last one's (as :func:`msvi.solvers.banded.chord_banded`)
 REFRESH = 0.25
 
 
