@@ -277,12 +277,12 @@ def test_derivative_through_the_implicit_damping_of_the_time_midpoint_march():
         return jnp.where(out.converged, out.field[-1, -1, 1, 3], jnp.nan)
 
     p = jnp.array([2e-3, 0.02])
-    value = jax.jit(tip)
-    derivative = jax.jit(lambda p, v: jax.jvp(tip, (p,), (v,))[1])
+    jvp = jax.jit(lambda p, v: jax.jvp(tip, (p,), (v,)))     # one program: values and tangents
+    zero = jnp.zeros(2)
     for k, h in enumerate((1e-6, 1e-4)):
         e = np.zeros(2)
         e[k] = 1.0
-        d = float(derivative(p, jnp.asarray(e)))
-        fd = (float(value(p + h * e)) - float(value(p - h * e))) / (2 * h)
+        d = float(jvp(p, jnp.asarray(e))[1])
+        fd = (float(jvp(p + h * e, zero)[0]) - float(jvp(p - h * e, zero)[0])) / (2 * h)
         assert np.isfinite(d) and d != 0.0
         assert abs(d - fd) <= 1e-6 * abs(fd), (k, d, fd)
