@@ -26,7 +26,8 @@ force at the rates centred on level ``j`` instead, the mean velocity
 ``ξ̄_a^j = (ξ_a^{j-1} + ξ_a^j)/2`` and the strain rate ``η̇_a^j = (η_a^{j+1} - η_a^{j-1})/(2Δt)``,
 which involve the unknowns ``ξ^j`` of the level solve: a forcing whose
 :attr:`Forcing.takes_rates` is true gives its forces at any rates (:meth:`Forcing.at_rates`),
-and those marches put ``Δt f^j(ξ^j)`` in the rows they solve (with its Jacobian blocks).
+and those marches put ``Δt f^j(ξ^j)`` of its rate part (:meth:`Forcing.split`) in the rows
+they solve (with its Jacobian blocks), its rate-free part in their known part.
 
 Why: for a linear mode of frequency ``ω`` of the midpoint cells with a Kelvin–Voigt stress
 ``β K ẋ``, ``w = (ωΔt)²``, the backward rate gives the rows
@@ -92,6 +93,13 @@ class Forcing(abc.ABC):
         ``(η^j - η^{j-1})/Δt``."""
         raise NotImplementedError(f"{type(self).__name__} gives no forces at given rates "
                                   f"(takes_rates is false)")
+
+    def split(self) -> tuple[Forcing | None, Forcing]:
+        """``(rate-free part or None, rate part)`` of a forcing that :attr:`takes_rates`,
+        their forces adding up to its own: an implicit march puts the first in the known part
+        of its rows, computed once per level, and solves with the second at the centred
+        rates. Default: ``(None, self)``."""
+        return None, self
 
     @property
     def acts_at_free_end(self) -> bool:

@@ -291,8 +291,8 @@ def _banded_cells(plan: RectanglePlan, g):
 
 
 def _centred_forces(plan: RectanglePlan, g, xi_prev, t, strain, constants):
-    """``(force, sensitivity)`` of the forces at the rates centred on level ``j``
-    (:func:`_banded_functions`): ``force(ξ) -> Δt f^j`` ``(A+1, dim)`` for the velocities
+    """``(force, sensitivity)`` of the rate part of the forcing at the rates centred on level
+    ``j`` (:func:`_banded_functions`): ``force(ξ) -> Δt f^j`` ``(A+1, dim)`` for the velocities
     ``ξ = ξ^j`` of the level solve, and ``sensitivity(ξ) -> Σ |∂(Δt f_a^j)/∂η^{j+1}| |η^{j+1}|``,
     the magnitude of their dependence on the new strains (the rounding floor)."""
     lag, grid = plan.lagrangian, plan.grid
@@ -300,6 +300,7 @@ def _centred_forces(plan: RectanglePlan, g, xi_prev, t, strain, constants):
     dt, ds = grid.dt, grid.ds
     rel0, eta0 = constants[2], constants[3]
     weights = space_weights("rectangle", grid.A)
+    rates = plan.forcing.split()[1]
 
     def before(x0, x1, r0):          # η^{j-1} of the levels g^{j-1} = g^j τ(Δt ξ^{j-1})^{-1}
         t0, t1 = tau.tau(dt * x0), tau.tau(dt * x1)
@@ -309,8 +310,7 @@ def _centred_forces(plan: RectanglePlan, g, xi_prev, t, strain, constants):
 
     def at(x, eta_next):
         rate = (eta_next - eta_before) / (2.0 * dt)
-        return dt * plan.forcing.at_rates(lag, grid, g, t, weights, 0.5 * (xi_prev + x), eta0,
-                                          rate)
+        return dt * rates.at_rates(lag, grid, g, t, weights, 0.5 * (xi_prev + x), eta0, rate)
 
     def next_strains(x):
         return jax.vmap(strain)(x[:-1], x[1:], rel0)
@@ -335,6 +335,7 @@ def _banded_functions(plan: RectanglePlan, g, known, known_scale, target_xi, xi_
 
     With :attr:`RectanglePlan.implicit_forcing`, the rows are those of the discrete
     Lagrange–d'Alembert principle with the forces at the centred rates, ``R_a^j + Δt f_a^j``,
+    the forcing's rate-free part in ``known`` (:func:`forced_state`) and its rate part
     ``f^j = at_rates(g^j, t_j, (ξ^{j-1} + ξ^j)/2, η^j, (η^{j+1} - η^{j-1})/(2Δt))`` (``xi_prev =
     ξ^{j-1}``, ``t = t_j``; the strains of the levels ``j ± 1`` from relative elements, as
     ``η^{j+1}`` of the cells), and their blocks include those of ``Δt f^j`` (``3 dim`` colored
@@ -466,14 +467,19 @@ def forced_state(plan: RectanglePlan, state: RectangleState, j) -> RectangleStat
     known level ``g^j`` after ``g^{j-1} = g^j τ(Δt ξ^{j-1})^{-1}``, loads per unit length
     weighed by the rectangle's ``½, 1, ..., 1, ½``. Every solve of the level (node by node,
     banded, closed form) takes its rows' known part from the state, so they all solve the
-    forced rows unchanged. Without forcing: ``state`` itself."""
-    if plan.forcing is None or plan.implicit_forcing:
+    forced rows unchanged; with :attr:`RectanglePlan.implicit_forcing`, the known part takes
+    the forcing's rate-free part only (:meth:`~msvi.lie.forcing.Forcing.split`), the level
+    solve its rate part. Without forcing: ``state`` itself."""
+    forcing = plan.forcing
+    if forcing is not None and plan.implicit_forcing:
+        forcing = forcing.split()[0]
+    if forcing is None:
         return state
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
     g_prev = group.compose(state.g, group.inverse(tau.tau(grid.dt * state.xi_prev)))
-    f = plan.forcing.nodal(lag, grid, g_prev, state.g, grid.t0 + j * grid.dt,
-                           space_weights("rectangle", grid.A))
+    f = forcing.nodal(lag, grid, g_prev, state.g, grid.t0 + j * grid.dt,
+                      space_weights("rectangle", grid.A))
     return state._replace(known=state.known + grid.dt * f,
                           known_scale=state.known_scale + grid.dt * jnp.abs(f))
 

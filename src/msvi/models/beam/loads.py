@@ -244,6 +244,11 @@ class BeamLoads(Forcing):
     def damping_only(self) -> BeamLoads:
         return BeamLoads((), (), self.damping)
 
+    def split(self) -> tuple[BeamLoads | None, BeamLoads]:
+        """``(the loads or None, the damping)`` (:meth:`msvi.lie.forcing.Forcing.split`)."""
+        loads = self.without_damping()
+        return (None if loads.empty else loads), self.damping_only()
+
     @property
     def takes_rates(self) -> bool:
         """With damping: its forces are given at any rates (:meth:`at_rates`), which the
