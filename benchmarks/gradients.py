@@ -1,13 +1,15 @@
 """Derivatives, ensembles and identification: their cost beside the forward march.
 
-    python benchmarks/gradients.py [--repeat 3] [--batch 64]
+    python benchmarks/gradients.py [--repeat 5] [--batch 64]
 
 On the shipped rubber cantilever (40 triangle elements, closed-form step, dt = 1e-4, 2 s:
 20 000 steps) and its 20-element version, measured in one process after compilation (best of
 ``--repeat``), each figure printed beside the one it is compared with:
 
 1. the forward flow (``msvi.time_flow``) against ``jax.grad`` of the tip's final height with
-   respect to ``(E, G, dt)`` and the initial velocities (reverse mode through every step);
+   respect to ``(E, G, dt)`` and the initial velocities (reverse mode through every step),
+   compiled at XLA's defaults and with :data:`msvi.FAST_COMPILE`, the three programs run
+   alternately;
 2. ``jax.vmap`` over ``--batch`` cantilevers released from different curvatures against the
    same number of separate flows, at 0.2 s;
 3. (``--batch-scaling`` alone) the time per step of one flow and of a vmapped batch for
@@ -73,12 +75,29 @@ def gradient_cost(repeat):
         return out.field[-1, -1, 2, 3]
 
     args = (RUBBER["E"], RUBBER["G"], grid.dt, jnp.zeros((grid.A + 1, 6)))
-    forward = jax.jit(height)
-    grad = jax.jit(jax.grad(height, argnums=(0, 1, 2, 3)))
-    t_f = best(lambda: forward(*args), repeat)
-    t_g = best(lambda: grad(*args), repeat)
-    print(f"2 s cantilever, 40 elements, 20000 steps: forward {t_f:.3f} s, gradient "
-          f"(E, G, dt, initial velocities) {t_g:.3f} s, ratio {t_g / t_f:.2f}")
+    programs = {
+        "forward, XLA's defaults": jax.jit(height),
+        "gradient, XLA's defaults": jax.jit(jax.grad(height, argnums=(0, 1, 2, 3))),
+        "gradient, msvi.FAST_COMPILE": jax.jit(jax.grad(height, argnums=(0, 1, 2, 3)),
+                                               compiler_options=msvi.FAST_COMPILE),
+    }
+    times = {}
+    for name, fn in programs.items():
+        start = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        print(f"  {name}: compiled and run once in {time.perf_counter() - start:.1f} s")
+        times[name] = []
+    for _ in range(repeat):             # alternated, so that a slow spell hits all alike
+        for name, fn in programs.items():
+            start = time.perf_counter()
+            jax.block_until_ready(fn(*args))
+            times[name].append(time.perf_counter() - start)
+    t_f = min(times["forward, XLA's defaults"])
+    print(f"2 s cantilever, 40 elements, 20000 steps, best of {repeat} (median in brackets); "
+          f"the gradient with respect to (E, G, dt, initial velocities):")
+    for name, t in times.items():
+        print(f"  {name:30s} {min(t):.3f} s ({np.median(t):.3f} s), {min(t) / t_f:.2f} x "
+              f"the forward flow")
 
 
 def batch_cost(repeat, size):
@@ -166,9 +185,11 @@ def fit_time(started: float):
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--fit-only", action="store_true")
+    parser.add_argument("--gradient-only", action="store_true",
+                        help="only the gradient of the 2 s cantilever against its forward flow")
     parser.add_argument("--batch-scaling", action="store_true",
                         help="only the time per step of one flow and of batches, A = 5, 10, 40")
     args = parser.parse_args()
@@ -179,6 +200,8 @@ def main():
         batch_scaling(args.repeat)
         return
     gradient_cost(args.repeat)
+    if args.gradient_only:
+        return
     batch_cost(args.repeat, args.batch)
     subprocess.run([sys.executable, __file__, "--fit-only"], check=True)
 

@@ -26,20 +26,23 @@ def check_derivatives(f, theta, scales, seed=0):
     (1e-10) and against central differences (1e-6), with ``v`` random in that leaf only: the
     Richardson extrapolation ``(4 D(h/2) - D(h))/3`` of ``D(h) = (f(θ + h v) - f(θ - h v))/2h``,
     whose truncation error is ``O(h⁴)``, so that ``h`` (the leaf's ``scales`` entry) can be
-    large beside the rounding of the local solves (a relative ``rtol`` of their terms)."""
-    f = jax.jit(f)
+    large beside the rounding of the local solves (a relative ``rtol`` of their terms). Two
+    programs are compiled: the gradient, and the values with their tangents (``jax.jvp``),
+    whose values give the differences."""
     grad = jax.jit(jax.grad(f))(theta)
+    jvp = jax.jit(lambda t, v: jax.jvp(f, (t,), (v,)))
+    zero = {k: jnp.zeros_like(x) for k, x in theta.items()}
     rng = np.random.default_rng(seed)
     for name in theta:
-        v = {k: jnp.zeros_like(x) for k, x in theta.items()}
+        v = dict(zero)
         v[name] = jnp.asarray(rng.standard_normal(np.shape(theta[name])))
         along = sum(float(jnp.vdot(grad[k], v[k])) for k in theta)
-        forward = float(jax.jit(lambda t, v: jax.jvp(f, (t,), (v,))[1])(theta, v))
+        forward = float(jvp(theta, v)[1])
 
         def difference(h):
             plus = {k: x + h * v[k] for k, x in theta.items()}
             minus = {k: x - h * v[k] for k, x in theta.items()}
-            return (float(f(plus)) - float(f(minus))) / (2 * h)
+            return (float(jvp(plus, zero)[0]) - float(jvp(minus, zero)[0])) / (2 * h)
 
         h = scales[name]
         central = (4.0 * difference(h / 2) - difference(h)) / 3.0

@@ -10,7 +10,7 @@ _jax.config.update("jax_enable_x64", True)
 
 from . import equations, models, quadrature  # noqa: E402
 from .errors import NewtonError, SingularJacobianError, SubstepWarning  # noqa: E402
-from .flows import Evolution, space_flow, time_flow  # noqa: E402
+from .flows import FAST_COMPILE, Evolution, space_flow, time_flow  # noqa: E402
 from .grid import RECTANGLE, TRIANGLE, Cell, Grid  # noqa: E402
 from .lagrangian import DiscreteLagrangian  # noqa: E402
 from .quadrature import discretize  # noqa: E402
@@ -33,6 +33,7 @@ __all__ = [
     "Cell",
     "DiscreteLagrangian",
     "Evolution",
+    "FAST_COMPILE",
     "Grid",
     "Natural",
     "NewtonError",

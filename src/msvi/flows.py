@@ -13,7 +13,10 @@ each program is compiled once for all values of the traced data.
 
 The local solves are differentiated by the implicit function theorem at their roots
 (:mod:`msvi.solvers.newton`, :mod:`msvi.models.beam.cayley_step`), never through their
-iterations, so reverse mode costs about one linearized step per step.
+iterations, so reverse mode costs about one linearized step per step: each step is
+recomputed from its state, not stored (``jax.checkpoint``), but for the roots of its local
+solves (:data:`msvi.solvers.stepper.SAVED_ROOT`). Compile a derivative program with
+``compiler_options=FAST_COMPILE`` (below).
 
 Every cell is differentiable with respect to ``params`` and the steps: the triangle cells
 (vector-space and Lie fields, generic and closed-form local solves) and the rectangle cells
@@ -40,7 +43,19 @@ from .solvers import marching
 from .solvers._validate import check_grid, check_real, check_tolerances
 from .solvers.boundary import Natural, Prescribed, as_condition
 
-__all__ = ["Evolution", "space_flow", "time_flow"]
+__all__ = ["FAST_COMPILE", "Evolution", "space_flow", "time_flow"]
+
+#: Compiler options for the derivative programs of a flow: XLA's classic CPU emitters in place
+#: of its fusion emitters (an option of XLA's CPU compiler; the operations and their values are
+#: the same, possibly rounded in another order), for ``jax.jit(f, compiler_options=...)``. A
+#: program that differentiates a flow compiles faster with them, and its reverse mode runs
+#: faster too: on one core, ``jax.grad`` of the 2 s, 40-element cantilever of
+#: ``benchmarks/gradients.py`` (20 000 closed-form steps) compiles in 13.6 s against 26.3 s
+#: and runs in 1.35 s against 1.54 s, while the forward flow is fastest at XLA's defaults
+#: (docs/design.md, "Measured cost"). :func:`msvi.inverse.least_squares` compiles its
+#: forward-mode Jacobian with them by default (the 20-element, 1000-step fit of that script:
+#: 6.5 to 7.0 s against 10.4 to 11.6 s, docs/inverse.md).
+FAST_COMPILE = {"xla_cpu_use_fusion_emitters": False}
 
 
 class Evolution(NamedTuple):

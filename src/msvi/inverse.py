@@ -36,19 +36,11 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.optimize
 
-from .flows import time_flow
+from .flows import FAST_COMPILE, time_flow
 from .models.beam.params import section_params
 
 __all__ = ["FAST_COMPILE", "Fit", "beam_parameters", "least_squares"]
 
-#: The compiler options of the Jacobian's program in :func:`least_squares` by default: XLA's
-#: classic CPU emitters in place of its fusion emitters (an option of XLA's CPU compiler).
-#: The program of a fit is compiled once and run a few dozen times, and for a short march its
-#: compilation is most of the fit: for the 20-element, 1000-step cantilever of
-#: ``benchmarks/gradients.py`` (one core) it compiles in 6.5 to 7.0 s against 10.4 to 11.6 s
-#: and runs in 37 to 40 ms against 32 to 53 ms (docs/inverse.md). Pass
-#: ``compiler_options=None`` for XLA's defaults (a long march, whose run time dominates).
-FAST_COMPILE = {"xla_cpu_use_fusion_emitters": False}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -90,3 +90,44 @@ def test_a_tuple_of_components_is_passed_through():
     assert rows(parts) is parts
     np.testing.assert_array_equal(closed_form.matvec(rows(jnp.eye(3)[:, :, None] * a[0], axis=1),
                                                      a), a * a[0])
+
+
+def test_reverse_mode_stores_the_roots_and_keeps_the_values_of_the_iterations():
+    """The tangent rule of the local solve tags its root and values
+    (msvi.solvers.stepper.SAVED_ROOT), which the flow's checkpoint stores: the backward pass
+    of ``jax.grad`` recomputes each step without its Newton loop (the gradient's program has
+    one ``while``, the forward pass's, against two when the step is recomputed whole), and
+    the primal values of ``jax.jvp`` are the forward flow's, bit for bit."""
+    from jax.extend.core import jaxprs_in_params
+
+    import msvi
+    from msvi import Grid
+    from msvi.models.beam import Beam, CrossSection, Material, from_strain
+    from msvi.models.beam.params import section_params
+    from msvi.models.beam.scenarios import HORIZONTAL
+
+    material = Material(E=1e6, nu=0.45, rho=RHO)
+    beam = Beam(material, CrossSection.square(SIDE, material), gravity=(0.0, 0.0, -9.81))
+    grid = Grid(N=20, A=4, dt=1e-4, ds=0.05)
+    g0 = jnp.asarray(np.einsum("ij,ajk->aik", HORIZONTAL,
+                               from_strain(grid, [0, 0, 0, 0, 0, 1.0])))
+
+    def field(E):
+        params = section_params(beam.section, E=E, G=E / 2.9, rho=RHO, gravity=beam.gravity)
+        return msvi.time_flow(beam.lagrangian.with_params(params), grid, g0, g0, left=g0[0],
+                              closed_form=True).field
+
+    def loops(jaxpr):
+        count = 0
+        for eqn in jaxpr.eqns:
+            count += eqn.primitive.name == "while"
+            for sub in jaxprs_in_params(eqn.params):
+                count += loops(sub)
+        return count
+
+    gradient = jax.make_jaxpr(jax.grad(lambda E: field(E)[-1, -1, 2, 3]))(1e6)
+    assert loops(gradient.jaxpr) == 1
+    values = jax.jit(field)(1e6)
+    primal, tangent = jax.jit(lambda E: jax.jvp(field, (E,), (1.0,)))(1e6)
+    assert bool(jnp.all(primal == values))
+    assert float(jnp.max(jnp.abs(tangent))) > 0

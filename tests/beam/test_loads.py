@@ -246,11 +246,12 @@ def test_gradient_with_respect_to_a_load_and_a_damping_coefficient():
         return out.field[-1, -1, 1, 3]
 
     p = jnp.array([0.02, 5.0])
-    grad = np.asarray(jax.jit(jax.grad(tip))(p))
+    value_and_grad = jax.jit(jax.value_and_grad(tip))   # one program: values and gradients
+    grad = np.asarray(value_and_grad(p)[1])
     for k, h in enumerate((1e-4, 1e-3)):
         e = np.zeros(2)
         e[k] = h
-        fd = (float(tip(p + e)) - float(tip(p - e))) / (2 * h)
+        fd = (float(value_and_grad(p + e)[0]) - float(value_and_grad(p - e)[0])) / (2 * h)
         assert abs(grad[k] - fd) <= 1e-6 * abs(fd), (k, grad[k], fd)
     assert abs(grad[0]) > 0 and grad[1] != 0
 

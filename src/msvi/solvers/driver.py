@@ -27,7 +27,9 @@ and owns what every march shares:
 
 :func:`flow` is the same march as one JAX program (no chunks, no host checks, every step
 self-contained): differentiable and ``vmap``-able (:mod:`msvi.flows`); reverse mode
-recomputes a step (``jax.checkpoint``) instead of storing its intermediates.
+recomputes a step (``jax.checkpoint``) instead of storing its intermediates, all but the
+values its stepper tags :data:`~msvi.solvers.stepper.SAVED_ROOT` (the roots of its local
+solves).
 
 Every compiled program takes the plan as data (its steps and parameters traced) and starts
 with the stepper's :meth:`~msvi.solvers.stepper.Stepper.prepared` plan (what its steps share
@@ -44,9 +46,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import march_failure
-from .stepper import Stepper
+from .stepper import SAVED_ROOT, Stepper
 
 __all__ = ["History", "compiled", "flow", "march", "run_chunk"]
+
+#: what reverse mode through :func:`flow` stores of a step: the values tagged ``SAVED_ROOT``
+_SAVE_ROOTS = jax.checkpoint_policies.save_only_these_names(SAVED_ROOT)
 
 
 class History(NamedTuple):
@@ -418,7 +423,9 @@ def flow(stepper: Stepper, plan, first, second, sides):
     plan = stepper.prepared(plan)
     state, rate0 = stepper.init(plan, first, second)
 
-    @jax.checkpoint     # reverse mode recomputes a step instead of storing its intermediates
+    # reverse mode recomputes a step instead of storing its intermediates, but for the roots
+    # its local solves tag (msvi.solvers.stepper.SAVED_ROOT)
+    @functools.partial(jax.checkpoint, policy=_SAVE_ROOTS)
     def body(state, j):
         s = stepper.step(plan, state, j, sides)
         ok, rel = _tests(s)

@@ -30,6 +30,13 @@ driver can name the node of a failure), the Newton iterations, and, where the st
 them, the final value of the last node of level ``j`` (``end``: a natural side ``a = A`` of
 the triangle determines ``φ_A^j`` at step ``j``, (3.5), (4.8)), the rates it solved for
 (``rate``), and what it carries to the next step of its chunk (``carry``).
+
+Reverse mode through the differentiable flow recomputes each step from its state
+(``jax.checkpoint``) rather than storing its intermediates, with one exception: a value the
+step tags ``jax.ad_checkpoint.checkpoint_name(x, SAVED_ROOT)`` is stored. A stepper tags the
+root of its local solve and the values the solve returns (in the tangent rule of the solve,
+where the derivatives are taken at the root), so that the recomputed step does not run its
+Newton iterations again (the beam's closed-form step, :mod:`msvi.models.beam.closed_form`).
 """
 
 from __future__ import annotations
@@ -41,7 +48,11 @@ import jax
 
 from .progress import Progress
 
-__all__ = ["Step", "Stepper"]
+__all__ = ["SAVED_ROOT", "Step", "Stepper"]
+
+#: The name of the values that reverse mode through :func:`msvi.solvers.driver.flow` stores
+#: instead of recomputing (module docstring).
+SAVED_ROOT = "msvi_saved_root"
 
 
 class Step(NamedTuple):

@@ -14,6 +14,9 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.ad_checkpoint import checkpoint_name
+
+from ...solvers.stepper import SAVED_ROOT
 
 __all__ = ["cay", "cay_inv", "coad", "dcay_inv_t", "join", "local_solve", "matmul", "matvec",
            "orthonormalize", "rows", "rtmul", "rtvec", "shift", "split", "store", "stress_momenta",
@@ -427,6 +430,9 @@ def _solve_nodes_jvp(newton_steps, primals, tangents):
     adjugate; then the outputs' tangents, the sum of their parts from the data (computed with
     ``δE_w``) and from ``δω``."""
     out = _solve_nodes(newton_steps, *primals)
+    # the root and the values from it: stored by reverse mode, so that the step it recomputes
+    # has no Newton loop (msvi.solvers.stepper.SAVED_ROOT)
+    out = checkpoint_name(out[:5], SAVED_ROOT) + out[5:]
     omega = out[0]
     data, d_data = primals[:6], tangents[:6]     # plan, Jw, m, kw, kv, dgv
     plan, Jw, m = data[:3]
