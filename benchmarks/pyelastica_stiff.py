@@ -1,10 +1,11 @@
-"""Stiff rods: msvi's implicit time-midpoint beam march against PyElastica 1.0.0, side by side
-in one run, one CPU core: the wall time each code needs to reach a tip error of 1% and of 0.1%
-of the largest tip deflection, each against its own converged reference, and the difference
-of the two codes' converged answers.
+"""Stiff rods: msvi's beam marches (the implicit time-midpoint cells and the triangle) against
+PyElastica 1.0.0, side by side in one run, one CPU core: the wall time each code needs to
+reach a tip error of 1% and of 0.1% of the largest tip deflection, each against its own
+converged reference, and the difference of the two codes' converged answers.
 
     python benchmarks/pyelastica_stiff.py [--problems steel small-rod suture]
-        [--elements 40] [--repeat 2] [--pyelastica-budget 600] [--no-pin] [--core C]
+        [--cells time-midpoint triangle] [--elements 40] [--repeat 2]
+        [--pyelastica-budget 600] [--no-pin] [--core C]
 
 PyElastica is not a dependency of msvi: run it from an environment that has both (see
 ``benchmarks/pyelastica_cantilever.py``); without ``elastica`` importable the msvi half runs.
@@ -26,8 +27,10 @@ PyElastica's shear factor ``k = 27/28``.
 
 What is done, for each problem:
 
-1. msvi (time-midpoint cells, the globalized banded level solve): the steps ``Δt = T/n`` for
-   ``n = 250, 500, 1000, ...`` and a reference at twice the finest; the error of each is the
+1. msvi, on each of ``--cells`` (the time-midpoint cells with the globalized banded level
+   solve, and the triangle with the closed-form local solve, explicit in the stiffness: its
+   steps above ``Δs/c`` (``c = sqrt(E/ρ)``) or ``2/sqrt(kGA/(ρI))`` are not tried): the steps ``Δt = T/n`` for
+   ``n = 250, 500, 1000, ...`` and a reference at twice the finest, on the same cell; the error of each is the
    largest distance of its tip trajectory from the reference's (linear interpolation at 2001
    times in ``[0, T]``) over the largest tip deflection; the cost of the largest step reaching
    each tolerance is its wall time after a first, compiling run (best of ``--repeat``).
@@ -148,11 +151,15 @@ def mean_and_period(t, tip):
 
 # -- msvi ---------------------------------------------------------------------------------
 
-def msvi_march(rod: Rod, A: int, n: int):
+CELLS = ("time-midpoint", "triangle")
+
+
+def msvi_march(rod: Rod, A: int, n: int, cell: str = "time-midpoint"):
     """The first two levels (the consistent start of benchmarks/pyelastica_cantilever.py) and
-    the march from them, a function returning ``(times, tip)``."""
-    beam = Beam(rod.material, rod.section, gravity=(0.0, 0.0, -GRAVITY),
-                quadrature="time-midpoint")
+    the march from them on ``cell`` (``"time-midpoint"``: implicit in the stiffness;
+    ``"triangle"``: the paper's cell with the closed-form local solve, explicit in the
+    stiffness), a function returning ``(times, tip)``."""
+    beam = Beam(rod.material, rod.section, gravity=(0.0, 0.0, -GRAVITY), quadrature=cell)
     grid = Grid(N=n, A=A, dt=rod.T / n, ds=rod.L / A)
     g0 = np.einsum("ij,ajk->aik", HORIZONTAL, straight(grid))
     twist = np.zeros((A + 1, 6))
@@ -161,7 +168,8 @@ def msvi_march(rod: Rod, A: int, n: int):
     g1 = advance(g0, twist, grid.dt)
 
     def run():
-        sol = lie_time_stepping(beam.lagrangian, grid, g0, g1, left=g0[0], right="natural")
+        sol = lie_time_stepping(beam.lagrangian, grid, g0, g1, left=g0[0], right="natural",
+                                closed_form=cell == "triangle")
         return grid.times, np.asarray(sol.phi[:, -1, :3, 3])
 
     return run
@@ -177,21 +185,35 @@ def timed(run, repeat):
     return out, best
 
 
-def msvi_study(rod: Rod, A: int, repeat: int,
+def msvi_study(rod: Rod, A: int, repeat: int, cell: str = "time-midpoint",
                steps=(250, 500, 1000, 2000, 4000, 8000, 16000, 32000)):
-    print(f"  msvi time-midpoint, {A} elements:", flush=True)
+    print(f"  msvi {cell}, {A} elements:", flush=True)
+    if cell == "triangle":
+        # the explicit bounds of the triangle, dt <= ds/c (c = sqrt(E/rho), the axial waves)
+        # and 2/sqrt(kGA/(rho I)) (the rotary-shear oscillation): larger steps are not tried
+        bound = min(rod.L / A / math.sqrt(rod.material.E / rod.material.rho),
+                    2.0 / math.sqrt(K_SHEAR * rod.material.G * rod.section.A
+                                    / (rod.material.rho * rod.section.I1)))
+        steps = tuple(n for n in steps if rod.T / n <= bound)
+        print(f"    the explicit bound dt <= {bound:.3e} s leaves {len(steps)} of the steps",
+              flush=True)
+        if not steps:
+            return None, {tol: None for tol in TOLERANCES}
     runs = {}
     for n in steps:
         try:
-            (t, tip), wall = timed(msvi_march(rod, A, n), repeat)
+            (t, tip), wall = timed(msvi_march(rod, A, n, cell), repeat)
         except NewtonError as err:
             print(f"    dt = {rod.T / n:.3e} ({n} steps): {str(err)[:90]}", flush=True)
+            continue
+        if not np.all(np.isfinite(tip)):
+            print(f"    dt = {rod.T / n:.3e} ({n} steps): not finite", flush=True)
             continue
         runs[n] = (t, tip, wall)
         print(f"    dt = {rod.T / n:.3e} ({n} steps): {wall:.3f} s", flush=True)
     ref_n = 2 * max(steps)
     try:
-        (t_ref, tip_ref), _ = timed(msvi_march(rod, A, ref_n), 0)
+        (t_ref, tip_ref), _ = timed(msvi_march(rod, A, ref_n, cell), 0)
     except NewtonError as err:
         print(f"    reference dt = {rod.T / ref_n:.3e}: {str(err)[:90]}: no converged "
               f"reference", flush=True)
@@ -204,7 +226,7 @@ def msvi_study(rod: Rod, A: int, repeat: int,
     cost = {}
     for tol in TOLERANCES:
         ok = [n for n in runs if errors[n] <= tol]
-        cost[tol] = (min(ok), runs[min(ok)][2]) if ok else None
+        cost[tol] = (min(ok), runs[min(ok)][2], cell) if ok else None
     return (t_ref, tip_ref), cost
 
 
@@ -325,6 +347,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--problems", nargs="+", default=list(RODS), choices=list(RODS))
     parser.add_argument("--elements", type=int, default=40)
+    parser.add_argument("--cells", nargs="+", default=list(CELLS), choices=list(CELLS),
+                        help="msvi's cells (the table takes the fastest to each tolerance)")
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--pyelastica-budget", type=float, default=600.0)
     parser.add_argument("--no-pin", action="store_true")
@@ -340,7 +364,13 @@ def main() -> None:
         print(f"{name}: L = {rod.L:g} m, radius {rod.radius:g} m, E = {rod.material.E:.3g} Pa, "
               f"G = {rod.material.G:.3g} Pa, rho = {rod.material.rho:g}, T = {rod.T:.4g} s, "
               f"omega_1 = {rod.omega1:.4g} rad/s", flush=True)
-        ms_ref, ms_cost = msvi_study(rod, args.elements, args.repeat)
+        ms_ref, ms_cost = None, {tol: None for tol in TOLERANCES}
+        for cell in args.cells:
+            ref, cost = msvi_study(rod, args.elements, args.repeat, cell)
+            ms_ref = ms_ref if ms_ref is not None else ref
+            for tol, c in cost.items():
+                if c is not None and (ms_cost[tol] is None or c[1] < ms_cost[tol][1]):
+                    ms_cost[tol] = c
         pe_ref, pe_cost = (pyelastica_study(rod, args.elements, args.pyelastica_budget)
                            if ea is not None else (None, None))
         between = None
@@ -364,12 +394,12 @@ def main() -> None:
         rows.append((name, ms_cost, pe_cost, between))
     print("\nwall seconds to reach a tip error (of the largest deflection, against each code's "
           "own reference):")
-    print(f"{'problem':10s} {'tolerance':>9s} {'msvi':>22s} {'PyElastica':>30s} {'ratio':>8s}")
+    print(f"{'problem':10s} {'tolerance':>9s} {'msvi':>36s} {'PyElastica':>30s} {'ratio':>8s}")
     for name, ms_cost, pe_cost, between in rows:
         for tol in TOLERANCES:
             m = ms_cost.get(tol)
             p = None if pe_cost is None else pe_cost.get(tol)
-            ms_text = f"{m[1]:.3f} s ({m[0]} steps)" if m else "not reached"
+            ms_text = f"{m[1]:.3f} s ({m[0]} steps, {m[2]})" if m else "not reached"
             if p is None:
                 pe_text, ratio = "-", "-"
             elif p[0] == "estimated":
@@ -378,7 +408,7 @@ def main() -> None:
             else:
                 pe_text, ratio = f"{p[1]:.3f} s ({p[0]} steps)", (f"{p[1] / m[1]:.1f}" if m
                                                                   else "-")
-            print(f"{name:10s} {tol:9.0e} {ms_text:>22s} {pe_text:>30s} {ratio:>8s}")
+            print(f"{name:10s} {tol:9.0e} {ms_text:>36s} {pe_text:>30s} {ratio:>8s}")
         if between is not None:
             print(f"{name:10s} the two references differ by {between:.3e} of the deflection")
 
