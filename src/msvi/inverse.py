@@ -42,7 +42,6 @@ from .models.beam.params import section_params
 __all__ = ["FAST_COMPILE", "Fit", "beam_parameters", "least_squares"]
 
 
-
 @dataclasses.dataclass(frozen=True)
 class Fit:
     """A least-squares estimate: ``names`` of the parameters, ``estimate``, ``start``,
