@@ -50,11 +50,13 @@ __all__ = ["FAST_COMPILE", "Evolution", "space_flow", "time_flow"]
 #: the same, possibly rounded in another order), for ``jax.jit(f, compiler_options=...)``. A
 #: program that differentiates a flow compiles faster with them, and its reverse mode runs
 #: faster too: on one core, ``jax.grad`` of the 2 s, 40-element cantilever of
-#: ``benchmarks/gradients.py`` (20 000 closed-form steps) compiles in 13.6 s against 26.3 s
-#: and runs in 1.35 s against 1.54 s, while the forward flow is fastest at XLA's defaults
-#: (docs/design.md, "Measured cost"). :func:`msvi.inverse.least_squares` compiles its
-#: forward-mode Jacobian with them by default (the 20-element, 1000-step fit of that script:
-#: 6.5 to 7.0 s against 10.4 to 11.6 s, docs/inverse.md).
+#: ``benchmarks/gradients.py`` (20 000 closed-form steps) compiles in 13.6 to 16.3 s against
+#: 26.3 to 26.7 s and runs in 1.35 to 1.38 s against 1.54 to 1.56 s (with the roots of its
+#: local solves stored, :data:`~msvi.solvers.stepper.SAVED_ROOT`), while the forward flow is
+#: fastest at XLA's defaults (docs/design.md, "Measured cost").
+#: :func:`msvi.inverse.least_squares` compiles its forward-mode Jacobian with them by default
+#: (the 20-element, 1000-step fit of that script: 6.5 to 7.0 s against 10.4 to 11.6 s,
+#: docs/inverse.md).
 FAST_COMPILE = {"xla_cpu_use_fusion_emitters": False}
 
 
