@@ -11,6 +11,7 @@ import click
 import numpy as np
 
 from . import __version__
+from .errors import from_interrupt
 
 @click.group()
 @click.version_option(__version__, prog_name="msvi")
@@ -399,18 +400,19 @@ def reconstruct(target: str, out: Path | None, data: Path | None, noise_position
 def _run_failed(exc: BaseException, debug: bool, interrupted: str) -> None:
     """The exit of `msvi run` and `msvi reconstruct` for an exception ``exc``: 1 for an output
     that cannot be written, 2 for bad input, 130 for an interrupt (``interrupted`` says what
-    is kept), 1 for an internal error (one line); ``--debug`` re-raises."""
+    is kept), also one that came back as another error (:func:`msvi.errors.from_interrupt`),
+    1 for an internal error (one line); ``--debug`` re-raises."""
     from .config import ConfigError
     from .runner import InputError, OutputError
 
     if debug:
         raise exc
+    if from_interrupt(exc):     # a Ctrl-C, possibly come back as a library's error
+        _fail(interrupted, 130)
     if isinstance(exc, OutputError):
         _fail(str(exc), 1)
     if isinstance(exc, (ConfigError, InputError, ValueError, TypeError)):
         _fail(str(exc), 2)
-    if isinstance(exc, KeyboardInterrupt):
-        _fail(interrupted, 130)
     _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the "
           f"traceback)", 1)
 
@@ -474,10 +476,14 @@ def fit(config_file: str, data: str, names: tuple[str, ...], starts: tuple[str, 
     except OSError as exc:
         _fail(f"writing the fit into {out} failed: {exc.strerror or exc}", 1)
     except (ConfigError, FitInputError, InputError, ValueError, TypeError) as exc:
+        if from_interrupt(exc):     # a Ctrl-C, possibly come back as a library's error
+            _fail("interrupted; nothing was written", 130)
         _fail(str(exc), 2)
     except KeyboardInterrupt:
         _fail("interrupted; nothing was written", 130)
     except Exception as exc:  # an internal error: one line
+        if from_interrupt(exc):
+            _fail("interrupted; nothing was written", 130)
         _fail(f"internal error: {type(exc).__name__}: {exc}", 1)
     f = result.fit
     click.echo(f"fit of {config.name} to {data}: {f.measurements} measurements, "

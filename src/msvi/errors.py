@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["NewtonError", "SingularJacobianError", "SubstepWarning", "march_failure"]
+__all__ = ["NewtonError", "SingularJacobianError", "SubstepWarning", "from_interrupt",
+           "march_failure"]
 
 
 class NewtonError(RuntimeError):
@@ -57,3 +58,20 @@ class SubstepWarning(RuntimeWarning):
     """A march retook some steps in parts of its step because their local solve failed at the
     full step, and then converged (the steps and their parts are in the solution's
     ``info["substeps"]``)."""
+
+
+def from_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is a ``KeyboardInterrupt`` or was raised while handling one (its
+    ``__cause__`` or ``__context__`` chain holds one). A Ctrl-C lands wherever the process is:
+    inside a library's own call it may come back as that library's error, the interrupt kept
+    as its cause (jaxlib's comparison of pytree definitions, in every cache lookup of a
+    compiled program, raises ``ValueError("Exception raised while checking equality of
+    metadata fields of pytree ...")`` from it). The command line exits 130 for such an error,
+    as for the interrupt itself."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False

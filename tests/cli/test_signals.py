@@ -85,3 +85,44 @@ def test_outputs_that_do_not_fit_exit_1_saying_so_and_leave_no_temporary(tmp_pat
     assert "writing the outputs into" in output and "File too large" in output
     assert "Traceback" not in output and "internal error" not in output
     assert not [p for p in os.listdir(out) if p.endswith(".tmp")], os.listdir(out)
+
+
+def test_an_interrupt_that_comes_back_as_a_library_error_exits_130(capsys):
+    """A Ctrl-C inside jaxlib's comparison of pytree definitions (every cache lookup of a
+    compiled program makes one) comes back as a ValueError raised from the KeyboardInterrupt
+    (seen once in a run of the test above, which then exited 2): msvi.errors.from_interrupt
+    finds the interrupt in the chain, and the command exits 130 with its line; an error that
+    was not raised from an interrupt keeps its status."""
+    import dataclasses
+
+    import jax
+
+    from msvi.cli import _run_failed
+    from msvi.errors import from_interrupt
+
+    class Interrupting:
+        def __eq__(self, other):
+            raise KeyboardInterrupt
+
+        def __hash__(self):
+            return 0
+
+    @jax.tree_util.register_dataclass
+    @dataclasses.dataclass
+    class Plan:
+        x: float
+        tag: Interrupting = dataclasses.field(metadata={"static": True})
+
+    first, second = (jax.tree_util.tree_structure(Plan(1.0, Interrupting())) for _ in range(2))
+    with pytest.raises(ValueError) as caught:
+        first == second     # noqa: B015 (the comparison is what raises)
+    assert "metadata fields of pytree" in str(caught.value)
+    assert from_interrupt(caught.value) and from_interrupt(KeyboardInterrupt())
+    assert not from_interrupt(ValueError("dt must be positive"))
+    with pytest.raises(SystemExit) as status:
+        _run_failed(caught.value, False, "interrupted; run it again")
+    assert status.value.code == 130
+    assert "interrupted; run it again" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as status:
+        _run_failed(ValueError("dt must be positive"), False, "interrupted")
+    assert status.value.code == 2
