@@ -6,7 +6,8 @@ trapezoidal rectangle cells, each with its closed-form local solve) against PyEl
 
     /tmp/pye-venv/bin/python benchmarks/accuracy_per_cost.py [--until 1.5] [--repeat 3]
         [--elements 10 20 40 80 160] [--fractions 1 0.5 0.25 0.125]
-        [--references 320 640] [--core C]
+        [--references 320 640] [--msvi-reference-fraction 0.25] [--cells triangle
+        trapezoidal] [--bound-elements A] [--bound-steps 5000] [--core C]
 
 The problem is that of benchmarks/pyelastica_cantilever.py (0.8 m, radius 5 mm, E = 1 MPa,
 nu = 0.45, rho = 1100 kg/m^3, clamped at s = 0, released straight from rest under gravity),
@@ -30,11 +31,22 @@ What is done:
    2001 common times, linear interpolation), divided by the reference's largest deflection.
    The distance between the two references is printed too (the difference of the two
    discrete models, not an error of either).
-3. For each tolerance, the cheapest run of each code within it is timed again, best of
+3. The reference's own error: each code's errors are fitted by ``C (1/A^p - 1/A_ref^p)``
+   through its finest rung (``p = 1`` for PyElastica and msvi's triangle, ``2`` for the
+   trapezoidal cell: their measured orders in space), and ``C / A_ref^p`` is added to the
+   error of every run, so that a run is within a tolerance only if its error against the
+   converged solution is (by the triangle inequality, to the accuracy of the fit).
+4. For each tolerance, the cheapest run of each code within it is timed again, best of
    ``--repeat``, the codes alternated. msvi's time is the whole ``lie_time_stepping`` call
    after compilation, keeping every ``k``-th level (``save_every``, about 1500 levels); a
    PyElastica time is its stepping loop (building the system is outside it), without
    recording.
+5. (``--bound-elements A``) Where PyElastica's ladder reaches a tolerance nowhere, a measured
+   lower bound of its cost: its first-order fit gives the element count it needs, about
+   ``C / tol``; if ``A`` is below it, the run at ``A`` elements and ``dt_max(A)`` (a step
+   larger than it is stable at there: at 1280 elements it left the energy band at half of
+   it) costs its steps times the cost per step measured over ``--bound-steps`` steps, and any
+   run that reaches the tolerance costs more.
 
 PyElastica is not a dependency of msvi: see benchmarks/pyelastica_cantilever.py for its
 virtualenv. Without it, the msvi half runs.
@@ -136,6 +148,13 @@ class PyElastica:
         pc.ELEMENTS, pc.T = A, until
         return min(pc.pyelastica_loop(n) for _ in range(repeat))
 
+    def per_step(self, A: int, n: int, until: float, steps: int, repeat: int) -> float:
+        """The wall time of one step of the run ``(A, n)``: ``steps`` of its steps timed
+        (best of ``repeat``), divided by ``steps``. An explicit step costs the same at every
+        time, so ``n`` times this is the cost of the whole run."""
+        pc.ELEMENTS, pc.T = A, until * steps / n            # the same dt = until / n
+        return min(pc.pyelastica_loop(steps) for _ in range(repeat)) / steps
+
 
 def ladder(code, elements, fractions, until, reference):
     """Every run of the ladder: ``{(A, n): (error, wall)}`` against ``reference``."""
@@ -156,9 +175,73 @@ def ladder(code, elements, fractions, until, reference):
     return runs
 
 
-def cheapest(runs, tol):
-    ok = [(wall, key) for key, (error, wall) in runs.items() if error <= tol]
+#: the order in space of each code's error (measured: docs/performance.md), for the fit below
+ORDER = {"triangle": 1, "trapezoidal": 2, "PyElastica": 1}
+
+
+def cheapest(runs, tol, reference_error=0.0):
+    """The cheapest run whose error bound, its error against the reference plus the
+    reference's own (estimated) error, is within ``tol``."""
+    ok = [(wall, key) for key, (error, wall) in runs.items() if error + reference_error <= tol]
     return min(ok)[1] if ok else None
+
+
+def fitted_constant(runs, reference: int, order: int) -> tuple[float, int, int] | None:
+    """``(C, A, A')`` of the fit ``e(A) = C (1/A^p - 1/A_ref^p)`` (``p = order``) of a code's
+    errors against its reference at ``A_ref = reference`` elements, through the finest ladder
+    rung ``A`` (its smallest error at that ``A``: the step's share is negligible there) and
+    checked at the next finest ``A'``; ``None`` with fewer than two element counts. The
+    converged error at ``A`` elements is then about ``C / A^p``, the reference's own about
+    ``C / A_ref^p``."""
+    by_A = {}
+    for (A, _), (error, _) in runs.items():
+        by_A[A] = min(error, by_A.get(A, math.inf))
+    if len(by_A) < 2:
+        return None
+    finest, second = sorted(by_A)[::-1][:2]
+    return by_A[finest] / (finest**-order - reference**-order), finest, second
+
+
+def reference_error(name, runs, reference, order):
+    """The estimated error of a code's reference (``C / A_ref^p`` of :func:`fitted_constant`),
+    printed with the fit; 0 where the ladder has one element count."""
+    fit = fitted_constant(runs, reference, order)
+    if fit is None:
+        print(f"{name}: one element count in the ladder, no fit; errors against the reference")
+        return 0.0
+    C, finest, second = fit
+    best_second = min(e for (a, _), (e, _) in runs.items() if a == second)
+    ref = C / reference**order
+    print(f"{name}: e(A) = C (1/A^{order} - 1/{reference}^{order}) through A = {finest} gives "
+          f"C = {C:.4g} ({C * (second**-order - reference**-order):.2e} at A = {second}, "
+          f"measured {best_second:.2e}); its reference's own error is about {ref:.2e}, added "
+          f"to the error of each run (a bound of its error against the converged solution)")
+    return ref
+
+
+def bound_of_cost(code, runs, reference, tol, mine, A, steps, until, repeat):
+    """A measured lower bound of PyElastica's cost at a tolerance its ladder does not reach:
+    its first-order fit says how many elements it needs (about ``C / tol``); a run at fewer
+    elements ``A``, at its CFL-scaled largest step (larger than any step it is stable at
+    there), costs ``n`` steps of the cost per step measured here, and a finer or more
+    accurate run costs more."""
+    fit = fitted_constant(runs, reference, ORDER["PyElastica"])
+    if fit is None:
+        print(f"tolerance {tol:g}: PyElastica's ladder has one element count: no fit")
+        return
+    C = fit[0]
+    needed = C / tol
+    n = math.ceil(until / dt_max("PyElastica", A))
+    if A >= needed:
+        print(f"tolerance {tol:g}: the first-order fit (C = {C:.3f}) needs about {needed:.0f} "
+              f"elements, not more than --bound-elements {A}: no bound")
+        return
+    step = code.per_step(A, n, until, steps, repeat)
+    print(f"tolerance {tol:g}: PyElastica's converged error C/A reaches {tol:g} at about "
+          f"{needed:.0f} elements (C = {C:.3f}). A run at {A} elements and dt_max({A}) = "
+          f"{until / n:.3e} s ({n} steps) costs {step * 1e6:.1f} us per step (best of "
+          f"{repeat}, {steps} steps), {n * step:.1f} s in all: PyElastica / msvi's best cell "
+          f">= {n * step / mine:.2f}")
 
 
 def main() -> None:
@@ -172,6 +255,17 @@ def main() -> None:
                         metavar=("MSVI", "PYELASTICA"), help="the references' element counts")
     parser.add_argument("--reference-fraction", type=float, default=0.5,
                         help="PyElastica's reference step, as a fraction of dt_max")
+    parser.add_argument("--msvi-reference-fraction", type=float, default=0.25,
+                        help="msvi's reference step, as a fraction of dt_max")
+    parser.add_argument("--cells", nargs="+", default=["triangle", "trapezoidal"],
+                        choices=["triangle", "trapezoidal"], help="msvi's cells in the ladder")
+    parser.add_argument("--bound-elements", type=int, default=None,
+                        help="for a tolerance that PyElastica's ladder does not reach: the "
+                             "element count of the run whose measured cost bounds its cost "
+                             "from below (it must be below the count that its first-order "
+                             "fit needs)")
+    parser.add_argument("--bound-steps", type=int, default=5000,
+                        help="the steps timed for that bound (its cost per step)")
     parser.add_argument("--core", type=int, default=None, help="the core to pin to")
     args = parser.parse_args()
     ref_ms, ref_pe = args.references
@@ -183,7 +277,7 @@ def main() -> None:
     print(f"rubber cantilever of benchmarks/pyelastica_cantilever.py over [0, {until:g} s]; "
           f"tolerances {', '.join(f'{t:g}' for t in TOLERANCES)} of the largest deflection")
 
-    codes = [Msvi("triangle"), Msvi("trapezoidal")]
+    codes = [Msvi(cell) for cell in args.cells]
     if pc.ea is not None:
         logging.getLogger("elastica").setLevel(logging.WARNING)
         warnings.filterwarnings("ignore", module="elastica")
@@ -192,8 +286,8 @@ def main() -> None:
         print("PyElastica is not importable here: the msvi half only")
 
     start = time.perf_counter()
-    n_ref = math.ceil(until / (0.25 * dt_max("trapezoidal", ref_ms)))
-    t, tip, _, why = codes[1].tip(ref_ms, n_ref, until)
+    n_ref = math.ceil(until / (args.msvi_reference_fraction * dt_max("trapezoidal", ref_ms)))
+    t, tip, _, why = Msvi("trapezoidal").tip(ref_ms, n_ref, until)
     if why:
         raise RuntimeError(f"msvi's reference: {why}")
     references = {"msvi": (t, tip)}
@@ -203,7 +297,7 @@ def main() -> None:
     if pc.ea is not None:
         start = time.perf_counter()
         n_ref = math.ceil(until / (args.reference_fraction * dt_max("PyElastica", ref_pe)))
-        t, tip, _, why = codes[2].tip(ref_pe, n_ref, until)
+        t, tip, _, why = codes[-1].tip(ref_pe, n_ref, until)
         if why:
             raise RuntimeError(f"PyElastica's reference: {why}")
         references["PyElastica"] = (t, tip)
@@ -218,14 +312,19 @@ def main() -> None:
         ref = references["PyElastica" if code.cell == "PyElastica" else "msvi"]
         runs[code.cell] = ladder(code, args.elements, args.fractions, until, ref)
 
+    print()
+    refs = {code.cell: reference_error(code.cell, runs[code.cell],
+                                       ref_pe if code.cell == "PyElastica" else ref_ms,
+                                       ORDER[code.cell]) for code in codes}
     print(f"\nThe cheapest run of each code within each tolerance, timed again (best of "
           f"{args.repeat}, the codes alternated):")
-    print("| tolerance | code | A | dt [s] | error | wall [s] |")
+    print("| tolerance | code | A | dt [s] | error against the reference, and with its own "
+          "| wall [s] |")
     print("| --- | --- | --- | --- | --- | --- |")
     best = {}
     for tol in TOLERANCES:
         for code in codes:
-            key = cheapest(runs[code.cell], tol)
+            key = cheapest(runs[code.cell], tol, refs[code.cell])
             if key is None:
                 print(f"| {tol:g} | {code.cell} | none of the ladder | | | |", flush=True)
                 continue
@@ -233,7 +332,8 @@ def main() -> None:
             wall = code.timed(A, n, until, args.repeat)
             best[tol, code.cell] = wall
             print(f"| {tol:g} | {code.cell} | {A} | {until / n:.3e} | "
-                  f"{runs[code.cell][key][0]:.2e} | {wall:.3f} |", flush=True)
+                  f"{runs[code.cell][key][0]:.2e}, {runs[code.cell][key][0] + refs[code.cell]:.2e} "
+                  f"| {wall:.3f} |", flush=True)
     if pc.ea is not None:
         print()
         for tol in TOLERANCES:
@@ -241,6 +341,9 @@ def main() -> None:
             mine = [best[tol, c] for c in ("triangle", "trapezoidal") if (tol, c) in best]
             if pe is not None and mine:
                 print(f"tolerance {tol:g}: PyElastica / msvi's best cell = {pe / min(mine):.2f}")
+            elif pe is None and mine and args.bound_elements is not None:
+                bound_of_cost(codes[-1], runs["PyElastica"], ref_pe, tol, min(mine),
+                              args.bound_elements, args.bound_steps, until, args.repeat)
 
 
 if __name__ == "__main__":
