@@ -8,8 +8,9 @@ On the shipped rubber cantilever (40 triangle elements, closed-form step, dt = 1
 
 1. the forward flow (``msvi.time_flow``) against ``jax.grad`` of the tip's final height with
    respect to ``(E, G, dt)`` and the initial velocities (reverse mode through every step),
-   compiled at XLA's defaults and with :data:`msvi.FAST_COMPILE`, the three programs run
-   alternately;
+   compiled at XLA's defaults and with :data:`msvi.FAST_COMPILE`, and with respect to the
+   initial velocities alone (what the scalar constants' cotangents cost), the four programs
+   run alternately;
 2. ``jax.vmap`` over ``--batch`` cantilevers released from different curvatures against the
    same number of separate flows, at 0.2 s;
 3. (``--batch-scaling`` alone) the time per step of one flow and of a vmapped batch for
@@ -80,6 +81,10 @@ def gradient_cost(repeat):
         "gradient, XLA's defaults": jax.jit(jax.grad(height, argnums=(0, 1, 2, 3))),
         "gradient, msvi.FAST_COMPILE": jax.jit(jax.grad(height, argnums=(0, 1, 2, 3)),
                                                compiler_options=msvi.FAST_COMPILE),
+        # what the cotangents of the scalar constants (E, G, dt) cost: summed over the nodes
+        # at every step of the backward march
+        "d/d(initial velocities) only, FAST": jax.jit(jax.grad(height, argnums=3),
+                                                      compiler_options=msvi.FAST_COMPILE),
     }
     times = {}
     for name, fn in programs.items():
@@ -96,7 +101,7 @@ def gradient_cost(repeat):
     print(f"2 s cantilever, 40 elements, 20000 steps, best of {repeat} (median in brackets); "
           f"the gradient with respect to (E, G, dt, initial velocities):")
     for name, t in times.items():
-        print(f"  {name:30s} {min(t):.3f} s ({np.median(t):.3f} s), {min(t) / t_f:.2f} x "
+        print(f"  {name:36s} {min(t):.3f} s ({np.median(t):.3f} s), {min(t) / t_f:.2f} x "
               f"the forward flow")
 
 

@@ -5,7 +5,7 @@ converged reference, and the difference of the two codes' converged answers.
 
     python benchmarks/pyelastica_stiff.py [--problems steel small-rod suture]
         [--cells time-midpoint triangle] [--elements 40] [--repeat 2]
-        [--pyelastica-budget 600] [--no-pin] [--core C]
+        [--pyelastica-budget 600] [--pyelastica-bound-only] [--no-pin] [--core C]
 
 PyElastica is not a dependency of msvi: run it from an environment that has both (see
 ``benchmarks/pyelastica_cantilever.py``); without ``elastica`` importable the msvi half runs.
@@ -40,7 +40,11 @@ What is done, for each problem:
    scheme far below its accuracy limit: the stability bound decides its step), and the wall
    time of the stable run. A problem whose stable run would take more than
    ``--pyelastica-budget`` seconds (from the cost per step measured on a short run) is not run:
-   the estimated time is printed instead, marked as such.
+   the estimated time is printed instead, marked as such. With ``--pyelastica-bound-only``
+   the search stops at the first stable step of its doubling: every stable step is below
+   the last unstable one, so a run takes more steps than that one had, and their number
+   times the cost per step is a measured lower bound of PyElastica's cost at any tolerance
+   (a run of the doubling longer than ``--pyelastica-budget`` seconds is not made).
 3. The difference of the two references: their tip trajectories (over the largest
    deflection; over many periods this is mostly the phase that a small difference of the two
    space discretizations' frequencies accumulates), the mean tip drop and the period of the
@@ -299,7 +303,7 @@ def pyelastica_cost_per_step(rod: Rod, A: int, dt: float, steps: int = 2000) -> 
     return best
 
 
-def pyelastica_study(rod: Rod, A: int, budget: float):
+def pyelastica_study(rod: Rod, A: int, budget: float, bound_only: bool = False):
     print(f"  PyElastica 1.0.0, {A} elements:", flush=True)
     ds = rod.L / A
     c = math.sqrt(rod.material.E / rod.material.rho)
@@ -311,19 +315,32 @@ def pyelastica_study(rod: Rod, A: int, budget: float):
     print(f"    cost per step {per_step * 1e6:.1f} us; the explicit bounds dt <= ds/c = "
           f"{ds / c:.2e} s and 2/omega_c = {2 / omega_c:.2e} s: about {n_guess} steps",
           flush=True)
-    if n_guess * per_step > budget / 8:
+    if not bound_only and n_guess * per_step > budget / 8:
         print(f"    not run: about {n_guess} steps, an estimated {n_guess * per_step:.0f} s per "
               f"run (budget {budget:g} s for the search and its runs)", flush=True)
         return None, {tol: ("estimated", n_guess, n_guess * per_step) for tol in TOLERANCES}
     stable, unstable = None, None
     n = max(100, n_guess // 4)
     while stable is None:
-        *_, why = pyelastica_run(rod, A, n)
-        print(f"    dt = {rod.T / n:.3e} ({n} steps): {why or 'stable'}", flush=True)
+        if bound_only and unstable is not None and n * per_step > budget:
+            print(f"    dt = {rod.T / n:.3e} ({n} steps) not run: about {n * per_step:.0f} s, "
+                  f"over the budget {budget:g} s", flush=True)
+            break
+        *_, wall, why = pyelastica_run(rod, A, n)
+        print(f"    dt = {rod.T / n:.3e} ({n} steps): {why or f'stable, {wall:.1f} s'}",
+              flush=True)
         if why is None:
             stable = n
         else:
             unstable, n = n, 2 * n
+    if bound_only and unstable is not None:
+        # every stable step is below the unstable one: a stable run takes more than
+        # `unstable` steps, each at the measured cost per step
+        bound = unstable * per_step
+        print(f"    unstable at dt = {rod.T / unstable:.3e}: a stable run takes more than "
+              f"{unstable} steps, at least {bound:.1f} s at {per_step * 1e6:.1f} us per step "
+              f"(--pyelastica-bound-only: no bisection, no reference)", flush=True)
+        return None, {tol: ("at least", unstable, bound) for tol in TOLERANCES}
     while unstable is not None and stable - unstable > max(1, stable // 50):
         mid = (stable + unstable) // 2
         *_, why = pyelastica_run(rod, A, mid)
@@ -351,6 +368,9 @@ def main() -> None:
                         help="msvi's cells (the table takes the fastest to each tolerance)")
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--pyelastica-budget", type=float, default=600.0)
+    parser.add_argument("--pyelastica-bound-only", action="store_true",
+                        help="PyElastica's cost bounded from below by its steps that are "
+                             "unstable (the doubling search only: no bisection, no reference)")
     parser.add_argument("--no-pin", action="store_true")
     parser.add_argument("--core", type=int, default=None)
     args = parser.parse_args()
@@ -371,7 +391,8 @@ def main() -> None:
             for tol, c in cost.items():
                 if c is not None and (ms_cost[tol] is None or c[1] < ms_cost[tol][1]):
                     ms_cost[tol] = c
-        pe_ref, pe_cost = (pyelastica_study(rod, args.elements, args.pyelastica_budget)
+        pe_ref, pe_cost = (pyelastica_study(rod, args.elements, args.pyelastica_budget,
+                                            args.pyelastica_bound_only)
                            if ea is not None else (None, None))
         between = None
         print(f"  continuum: static tip drop qL^4/(8EI) + qL^2/(2kGA) = "
@@ -402,6 +423,9 @@ def main() -> None:
             ms_text = f"{m[1]:.3f} s ({m[0]} steps, {m[2]})" if m else "not reached"
             if p is None:
                 pe_text, ratio = "-", "-"
+            elif p[0] == "at least":
+                pe_text, ratio = f">= {p[2]:.1f} s (> {p[1]} steps)", (
+                    f">= {p[2] / m[1]:.1f}" if m else "-")
             elif p[0] == "estimated":
                 pe_text, ratio = f"~{p[2]:.0f} s est. ({p[1]} steps)", (
                     f"~{p[2] / m[1]:.0f}" if m else "-")
