@@ -3,12 +3,17 @@ error bound, including systems that need row swaps."""
 
 from __future__ import annotations
 
-import numpy as np
+import jax
 import jax.numpy as jnp
+import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
 from msvi.solvers.small_solve import UNROLL_MAX, solve_small
+
+#: the solve as the marches run it, one compiled program per shape (op by op, each of its
+#: operations compiles a program of its own for every shape)
+compiled_solve = jax.jit(solve_small)
 
 EPS = np.finfo(np.float64).eps
 
@@ -20,7 +25,7 @@ def test_backward_error_is_that_of_gaussian_elimination(m, batch, seed):
     a = rng.normal(size=(batch, m, m))
     a[:, 0, 0] = 0.0 if m > 1 else a[:, 0, 0]       # the first pivot needs a row swap
     b = rng.normal(size=(batch, m))
-    x = np.asarray(solve_small(jnp.asarray(a), jnp.asarray(b)))
+    x = np.asarray(compiled_solve(jnp.asarray(a), jnp.asarray(b)))
     r = np.einsum("bij,bj->bi", a, x) - b
     # normwise backward error |r| / (|A| |x| + |b|), a small multiple of ε for a stable solver
     back = np.abs(r).max(axis=1) / (np.abs(a).sum(axis=2).max(axis=1) * np.abs(x).max(axis=1)

@@ -18,6 +18,13 @@ from msvi.solvers import cyclic_reduction
 from msvi.solvers.banded import block_tridiagonal_dense, chord_banded, newton_banded
 
 
+@jax.jit
+def _factor_and_solve(lower, diag, upper, rhs):
+    """The factors and the solve in one compiled program (op by op, every reduction level
+    of every size compiles programs of its own)."""
+    return cyclic_reduction.solve(cyclic_reduction.factor(lower, diag, upper), rhs)
+
+
 @pytest.mark.parametrize("n", [1, 2, 7, 33, 161])
 @pytest.mark.parametrize("d", [1, 6])
 def test_cyclic_reduction_solves_the_block_tridiagonal_system(n, d):
@@ -29,8 +36,7 @@ def test_cyclic_reduction_solves_the_block_tridiagonal_system(n, d):
     if d > 1:
         diag[:, 0, 0] = 0.0
     rhs = rng.standard_normal((n, d))
-    factors = cyclic_reduction.factor(*(jnp.asarray(b) for b in (lower, diag, upper)))
-    x = np.asarray(cyclic_reduction.solve(factors, jnp.asarray(rhs)))
+    x = np.asarray(_factor_and_solve(lower, diag, upper, rhs))
     M = block_tridiagonal_dense(lower, diag, upper)                 # lower[0], upper[-1] ignored
     assert np.abs(M @ x.ravel() - rhs.ravel()).max() <= 1e-14 * np.abs(M).max() * np.abs(x).max()
     exact = np.linalg.solve(M, rhs.ravel())
@@ -42,7 +48,7 @@ def test_cyclic_reduction_of_a_singular_system_is_not_finite(d):
     n = 5
     lower = upper = jnp.zeros((n, d, d))
     diag = jnp.ones((n, d, d)) - (d == 1)         # singular blocks
-    x = cyclic_reduction.solve(cyclic_reduction.factor(lower, diag, upper), jnp.ones((n, d)))
+    x = _factor_and_solve(lower, diag, upper, jnp.ones((n, d)))
     assert not np.all(np.isfinite(np.asarray(x)))
 
 
