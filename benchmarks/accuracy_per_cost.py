@@ -31,10 +31,11 @@ What is done:
    2001 common times, linear interpolation), divided by the reference's largest deflection.
    The distance between the two references is printed too (the difference of the two
    discrete models, not an error of either).
-3. The reference's own error: each code's errors are fitted by ``C (1/A^p - 1/A_ref^p)``
-   through its finest rung (``p = 1`` for PyElastica and msvi's triangle, ``2`` for the
-   trapezoidal cell: their measured orders in space), and ``C / A_ref^p`` is added to the
-   error of every run, so that a run is within a tolerance only if its error against the
+3. The reference's own error: the errors of the code whose reference it is (PyElastica, and
+   msvi's trapezoidal cell) are fitted by ``C (1/A^p - 1/A_ref^p)`` through its finest rung
+   (``p = 1`` for PyElastica, ``2`` for the trapezoidal cell: their measured orders in
+   space), and ``C / A_ref^p`` is added to the error of every run of that code (for msvi,
+   of both cells), so that a run is within a tolerance only if its error against the
    converged solution is (by the triangle inequality, to the accuracy of the fit).
 4. For each tolerance, the cheapest run of each code within it is timed again, best of
    ``--repeat``, the codes alternated. msvi's time is the whole ``lie_time_stepping`` call
@@ -175,8 +176,10 @@ def ladder(code, elements, fractions, until, reference):
     return runs
 
 
-#: the order in space of each code's error (measured: docs/performance.md), for the fit below
-ORDER = {"triangle": 1, "trapezoidal": 2, "PyElastica": 1}
+#: the order in space of the error of the codes whose reference is of their own kind
+#: (measured: docs/performance.md), for the fit below; msvi's triangle is measured against the
+#: trapezoidal reference, whose error is the trapezoidal fit's
+ORDER = {"trapezoidal": 2, "PyElastica": 1}
 
 
 def cheapest(runs, tol, reference_error=0.0):
@@ -313,9 +316,17 @@ def main() -> None:
         runs[code.cell] = ladder(code, args.elements, args.fractions, until, ref)
 
     print()
-    refs = {code.cell: reference_error(code.cell, runs[code.cell],
-                                       ref_pe if code.cell == "PyElastica" else ref_ms,
-                                       ORDER[code.cell]) for code in codes}
+    # msvi's reference is its trapezoidal cell: the error of that cell's fit, for both cells
+    if "trapezoidal" in runs:
+        msvi_ref = reference_error("trapezoidal", runs["trapezoidal"], ref_ms, ORDER["trapezoidal"])
+    else:
+        print("msvi: no trapezoidal runs to estimate its reference's error from: errors "
+              "against the reference")
+        msvi_ref = 0.0
+    refs = {cell: msvi_ref for cell in args.cells}
+    if "PyElastica" in runs:
+        refs["PyElastica"] = reference_error("PyElastica", runs["PyElastica"], ref_pe,
+                                             ORDER["PyElastica"])
     print(f"\nThe cheapest run of each code within each tolerance, timed again (best of "
           f"{args.repeat}, the codes alternated):")
     print("| tolerance | code | A | dt [s] | error against the reference, and with its own "
