@@ -81,8 +81,8 @@ def gradient_cost(repeat):
         "gradient, XLA's defaults": jax.jit(jax.grad(height, argnums=(0, 1, 2, 3))),
         "gradient, msvi.FAST_COMPILE": jax.jit(jax.grad(height, argnums=(0, 1, 2, 3)),
                                                compiler_options=msvi.FAST_COMPILE),
-        # what the cotangents of the scalar constants (E, G, dt) cost: summed over the nodes
-        # at every step of the backward march
+        # what the cotangents of the scalar constants (E, G, dt) cost: carried at the nodes
+        # through the backward march and summed once (docs/design.md, "Measured cost")
         "d/d(initial velocities) only, FAST": jax.jit(jax.grad(height, argnums=3),
                                                       compiler_options=msvi.FAST_COMPILE),
     }

@@ -29,7 +29,7 @@ equations (the contract of a user-supplied closed-form step is that class's docs
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -54,7 +54,10 @@ class TrianglePlan:
     traced values of the compiled step, so a new material or step size reuses the program)
     and the kinds of the sides ``a = 0, A``, the tolerance, the iteration limit and whether
     the density's closed-form step is used (static: the key of the program); ``forcing``: the
-    nodal forces of :mod:`msvi.lie.forcing` (``None``: none)."""
+    nodal forces of :mod:`msvi.lie.forcing` (``None``: none); ``shared``: what the steps of
+    a compiled march share, computed from the plan's data at the start of the program by the
+    closed-form step's ``shared(plan)`` where it has one
+    (:meth:`ClosedFormTriangleStepper.prepared`; ``None``: nothing)."""
 
     lagrangian: LieLagrangian
     grid: Grid
@@ -64,9 +67,10 @@ class TrianglePlan:
     max_iter: int
     closed_form: bool = False
     forcing: Forcing | None = None
+    shared: Any = None
 
 
-register(TrianglePlan, data=("lagrangian", "grid", "forcing"),
+register(TrianglePlan, data=("lagrangian", "grid", "forcing", "shared"),
          static=("left_natural", "right_natural", "rtol", "max_iter", "closed_form"))
 
 
@@ -307,8 +311,17 @@ class ClosedFormTriangleStepper(TriangleStepper):
     the tolerance ``plan.rtol``, keep the telescoping structure (update
     ``g^{j+1} = g^j τ(Δt ξ)`` by the group product, carry the ``μ`` it used), be pure JAX
     (no host callbacks) and differentiable as the implicit function of its equations
-    (e.g. a ``custom_jvp`` at the root). :class:`msvi.models.beam.cayley_step.CayleyBeamStep`
-    is one."""
+    (e.g. a ``custom_jvp`` at the root). Optionally, a method ``shared(plan)`` returning a
+    pytree of arrays computed from the plan's data once per compiled march, which the step
+    then finds as ``plan.shared`` (``None`` where the plan was not prepared by this stepper:
+    the step must then compute it itself).
+    :class:`msvi.models.beam.cayley_step.CayleyBeamStep` is one."""
+
+    def prepared(self, plan):
+        """The plan with the closed-form step's ``shared(plan)`` (its constants at the nodes,
+        computed once per compiled march), where the step has that method."""
+        shared = getattr(plan.lagrangian.closed_form_step, "shared", None)
+        return plan if shared is None else dataclasses.replace(plan, shared=shared(plan))
 
     def step(self, plan, state, j, sides, carry=None, first=True) -> Step:
         if plan.forcing is not None:

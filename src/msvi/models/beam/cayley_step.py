@@ -60,7 +60,9 @@ for (its velocity comes from the given ``g_0^{j+1}``) and is left out of the tes
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 
 from ...lie.triangle_step import TriangleState
@@ -85,7 +87,31 @@ from .closed_form import (
     vmax,
 )
 
-__all__ = ["BeamStep", "CayleyBeamStep", "stress_momenta"]
+__all__ = ["BeamStep", "CayleyBeamStep", "NodeConstants", "stress_momenta"]
+
+
+class NodeConstants(NamedTuple):
+    """The beam's constants at the nodes ``a = 0..A-1`` that a triangle step solves for (and
+    at the edges ``a = 0..A-1`` of its level): ``dt``, ``ds``, ``m = ρA`` ``(A,)``; the
+    rotational inertia ``Jw``, the stiffnesses ``Cw`` (bending, torsion), ``Cv`` (shear,
+    axial) and the gravitational acceleration ``gravity`` ``(3, A)``.
+
+    Computed once per compiled march (:meth:`CayleyBeamStep.shared`, the plan's ``shared``),
+    so that every product of a constant with a node array is one of two node arrays. The
+    values are those of the numbers; what changes is reverse mode: the cotangent of a
+    constant broadcast inside the step is summed over the nodes at every step, once per use
+    (about 20 sums a step: 11% of a gradient, 2% with this layout; docs/design.md, "Measured
+    cost"); the cotangent
+    of a node array is carried node by node through the backward march and summed once, by
+    the transpose of the broadcast before the loop."""
+
+    dt: jax.Array
+    ds: jax.Array
+    m: jax.Array
+    Jw: jax.Array
+    Cw: jax.Array
+    Cv: jax.Array
+    gravity: jax.Array
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,15 +133,30 @@ class CayleyBeamStep(BeamStep):
     generic step (the beam's density carries it as ``LieLagrangian.closed_form_step``).
     """
 
+    def shared(self, plan) -> NodeConstants:
+        """The constants of the step at its ``A`` nodes (:class:`NodeConstants`), from the
+        plan's grid and the density's ``params``: what the steps of a compiled march share
+        (the plan's ``shared``: :meth:`msvi.lie.triangle_step.ClosedFormTriangleStepper.
+        prepared`)."""
+        A, p = plan.grid.A, plan.lagrangian.params
+
+        def nodes(x):
+            x = jnp.asarray(x, dtype=jnp.float64)
+            return jnp.broadcast_to(x[..., None], x.shape + (A,))
+
+        return NodeConstants(nodes(plan.grid.dt), nodes(plan.grid.ds), nodes(p.line_density),
+                             nodes(p.inertia[:3]), nodes(p.stiffness[:3]),
+                             nodes(p.stiffness[3:]), nodes(p.gravity))
+
     def __call__(self, plan, state, j, left_vals, right_vals):
         """Step ``j`` of the triangle march: the contract of a closed-form triangle step,
-        :class:`msvi.lie.triangle_step.ClosedFormTriangleStepper`."""
-        grid = plan.grid
-        dt, ds, A = grid.dt, grid.ds, grid.A
-        dts = dt * ds
-        p = plan.lagrangian.params
-        m = p.line_density
-        Jw = p.inertia[:3, None]
+        :class:`msvi.lie.triangle_step.ClosedFormTriangleStepper`. The constants are the
+        plan's ``shared`` :class:`NodeConstants`, or computed here from the plan where it has
+        none (a plan not prepared by the march's stepper)."""
+        A, ds = plan.grid.A, plan.grid.ds
+        c = plan.shared if plan.shared is not None else self.shared(plan)
+        dt_n, ds_n, m, Jw = c.dt, c.ds, c.m, c.Jw
+        dts = dt_n * ds_n
 
         R, x = split(state.g_cur)
         if plan.right_natural:
@@ -129,34 +170,35 @@ class CayleyBeamStep(BeamStep):
         R0, x0 = R[..., :-1], x[:, :-1]
 
         # strains of the level and the stress momenta λ = (dcay^{-1}_{Δs η})^T D_η l̄
-        Rrel, prel, (lw, lv), (tw, tv) = stress_momenta(R, x, p.stiffness, dt, ds, 1.0)
+        Rrel, prel, (lw, lv), (tw, tv) = stress_momenta(R, x, c.Cw, c.Cv, dt_n, ds_n, 1.0)
         tw_b, tv_b = shift(tw), shift(tv)                # the a-1 term
         m_prev = state.m_prev.T
         mw_prev, mv_prev = m_prev[:3], m_prev[3:]
-        kw = -mw_prev / dt + (lw - tw_b) / ds
-        kv = -mv_prev / dt + (lv - tv_b) / ds
+        kw = -mw_prev / dt_n + (lw - tw_b) / ds_n
+        kv = -mv_prev / dt_n + (lv - tv_b) / ds_n
         # the scale of k: max |m_prev|/Δt + (max |λ| + max |Ad* λ_{a-1}|)/Δs (at least the
         # generic march's component-wise sum)
-        scale_k = vmax(mw_prev, mv_prev) / dt + (vmax(lw, lv) + vmax(tw_b, tv_b)) / ds
+        scale_k = vmax(mw_prev, mv_prev) / dt_n + (vmax(lw, lv) + vmax(tw_b, tv_b)) / ds_n
         # and of its rotational rows alone, which are far smaller than the translational ones
         # for a slender beam (|J_ω| << m Δs²): a relative residual of the whole equation
         # would let ω carry a relative error |E|/|E_w| times larger
-        scale_kw = vmax(mw_prev) / dt + (vmax(lw) + vmax(tw_b)) / ds
+        scale_kw = vmax(mw_prev) / dt_n + (vmax(lw) + vmax(tw_b)) / ds_n
         if not plan.lagrangian.invariant:
-            dgv = (dts * m) * rtvec(R0, p.gravity)
+            dgv = (dts * m) * rtvec(R0, c.gravity)
         else:
             dgv = jnp.zeros((3, A))
         # node 0 of a prescribed side is not solved for (its velocity comes from the given
         # g_0^{j+1} below): its iterate must not hold the iteration up
         solved = jnp.arange(A) >= (0 if plan.left_natural else 1)
-        w, u, muw, muv, ok, rel, its = local_solve(plan, Jw, m, kw, kv, dgv, scale_k,
-                                                    scale_kw, solved, self.newton_steps)
+        w, u, muw, muv, ok, rel, its = local_solve(plan, dt_n, ds_n, Jw, m, kw, kv, dgv,
+                                                    scale_k, scale_kw, solved,
+                                                    self.newton_steps)
         if not plan.left_natural:
             # the prescribed node 0: ξ_0 from the given g_0^{j+1}, μ_0 computed from it
             Rl, xl = split(left_vals[j + 1][None])
             Ra, xa = R[..., :1], x[:, :1]
             w0, u0 = cay_inv(rtmul(Ra, Rl), rtvec(Ra, xl - xa))
-            mw0, mv0 = dcay_inv_t(w0, u0, ds * Jw * w0, (ds * m) * u0)
+            mw0, mv0 = dcay_inv_t(w0, u0, (ds_n * Jw)[:, :1] * w0, (ds_n * m)[:1] * u0)
 
             def first(a, b):
                 return jnp.concatenate([a, b[:, 1:]], axis=-1)
@@ -176,6 +218,6 @@ class CayleyBeamStep(BeamStep):
         else:
             g_next = jnp.concatenate([join(R_next, x_next), right_vals[j + 1][None]])
         g_cur = join(R, x)
-        xi = jnp.concatenate([w, u]).T / dt
+        xi = (jnp.concatenate([w, u]) / dt_n).T
         m_new = jnp.concatenate([mw_new, mv_new]).T
         return Step(TriangleState(g_cur, g_next, m_new), ok, rel, its, end=g_cur[A], rate=xi)

@@ -237,14 +237,14 @@ def vmax(*vs):
     return out
 
 
-def stress_momenta(R, x, stiffness, dt, ds, weight):
+def stress_momenta(R, x, Cw, Cv, dt, ds, weight):
     """The relative elements ``(R_rel, p_rel) = g_a^{-1} g_{a+1}`` of a level ``(R, x)``
     (``(3, 3, n)``, ``(3, n)``), the stress momenta ``λ_a = (dcay^{-1}_{Δs η_a})^T D_η l̄`` of
     its edges for the strain term ``weight Δt Δs Φ(η)`` (1 for the triangle, 1/2 for an edge
     of a trapezoidal cell) and ``Ad*_{τ(Δs η_a)} λ_a``, on the edges ``a = 0..n-2``:
-    ``(R_rel, p_rel, (λ_w, λ_v), (t_w, t_v))``."""
-    Cw = jnp.asarray(stiffness[:3])[:, None]
-    Cv = jnp.asarray(stiffness[3:])[:, None]
+    ``(R_rel, p_rel, (λ_w, λ_v), (t_w, t_v))``. ``C = diag(Cw, Cv)``: ``Cw``, ``Cv``
+    ``(3, 1)``, or ``(3, n-1)`` and ``dt``, ``ds`` ``(n-1,)``, the constants at the edges
+    (:class:`~msvi.models.beam.cayley_step.NodeConstants`)."""
     e3 = jnp.asarray([0.0, 0.0, 1.0])[:, None]
     R0, R1, x0, x1 = R[..., :-1], R[..., 1:], x[:, :-1], x[:, 1:]
     R0r = rows(R0)
@@ -284,13 +284,15 @@ def _rows(dt, ds, Jw, m, kw, kv, dgv, bv, omega):
     return w, u, p, mu, ew, ev
 
 
-def local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_steps):
+def local_solve(plan, dt, ds, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_steps):
     """Solve the local equations ``E = μ(ξ)/Δt + k - d = 0`` of the nodes at once (the module
     docstring): ``k = (kw, kv)``, the translational ``d = dgv`` (``g^{-1} D_g`` of the density,
     whose rotational part is zero for the beam), all ``(3, n)``; ``scale_k``, ``scale_kw``:
     ``(n,)``, the scales of ``k`` (with and without its translational rows); ``solved``: the
     nodes whose iterates the test waits for. ``μ(ξ) = (dcay^{-1}_{Δt ξ})^T Δt Δs J ξ`` with
-    ``J = diag(Jw, m I)``, ``Jw: (3, 1)``, ``m`` a number.
+    ``J = diag(Jw, m I)``: ``dt``, ``ds``, ``m`` numbers and ``Jw: (3, 1)``, or the constants
+    at the nodes, ``(n,)`` and ``(3, n)`` (:class:`~msvi.models.beam.cayley_step.NodeConstants`);
+    ``plan`` gives the tolerance and the iteration limit.
 
     Returns ``(w, u, μ_w, μ_v, ok, rel, iterations)``: ``Δt ξ = (w, u)`` and ``μ(ξ)``, each
     ``(3, n)``, the test passed and the relative residual per node, and the iterations.
@@ -299,7 +301,8 @@ def local_solve(plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved, newton_step
     ``δω = -(∂E_w/∂ω)^{-1} δE_w`` node by node (a ``custom_jvp``; the translational rows hold
     by the construction of ``p``), not those of the iteration; the values are the
     iteration's."""
-    return _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved)[1:]
+    return _solve_nodes(newton_steps, plan, dt, ds, Jw, m, kw, kv, dgv, scale_k, scale_kw,
+                        solved)[1:]
 
 
 def _rotational_jacobian(dt, Jw, m, omega, p, exact):
@@ -319,8 +322,8 @@ def _rotational_jacobian(dt, Jw, m, omega, p, exact):
     hw = 0.5 * dt * dt * omega
     cp = c * p
     DF = _mat(tuple(tuple(
-        (Jw[r, 0] + diag) + hw[r] * q[r] - cp[r] * p[r] if r == i else
-        0.5 * dt * (Wo[r][i] * Jw[i, 0] - Wq[r][i]) + hw[r] * q[i] - cp[r] * p[i]
+        (Jw[r] + diag) + hw[r] * q[r] - cp[r] * p[r] if r == i else
+        0.5 * dt * (Wo[r][i] * Jw[i] - Wq[r][i]) + hw[r] * q[i] - cp[r] * p[i]
         for i in range(3)) for r in range(3)))
     if exact:
         w = dt * omega
@@ -345,10 +348,14 @@ def _rotational_jacobian(dt, Jw, m, omega, p, exact):
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
-def _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved):
+def _solve_nodes(newton_steps, plan, dt, ds, Jw, m, kw, kv, dgv, scale_k, scale_kw, solved):
     """:func:`local_solve` with the root ``ω`` first: ``(ω, w, u, μ_w, μ_v, ok, rel, its)``."""
-    grid = plan.grid
-    dt, ds = grid.dt, grid.ds
+    # the iteration takes constants given at the nodes (all equal) as numbers, those of node
+    # 0: its loop is then the same program as for numbers (a node array is one more load in
+    # each of its loops: the forward march was 10% slower); the tangent rule takes them as
+    # they are given
+    if jnp.ndim(dt) == 1:
+        dt, ds, Jw, m = dt[0], ds[0], Jw[:, :1], m[0]
     dts = dt * ds
     bw = (-1.0 / ds) * kw
     bv = (1.0 / ds) * (dgv - kv)
@@ -398,7 +405,7 @@ def _solve_nodes(newton_steps, plan, Jw, m, kw, kv, dgv, scale_k, scale_kw, solv
     # of benchmarks/pyelastica_cantilever.py
     bb = c * _dot(bv, bv)
     cb = c * bv
-    M0 = _mat(tuple(tuple((Jw[r, 0] + bb) - cb[r] * bv[r] if r == i else -(cb[r] * bv[i])
+    M0 = _mat(tuple(tuple((Jw[r] + bb) - cb[r] * bv[r] if r == i else -(cb[r] * bv[i])
                           for i in range(3)) for r in range(3)))
     omega = store(_solve3(store(M0), bw))
     state0 = evaluate(omega)
@@ -434,12 +441,10 @@ def _solve_nodes_jvp(newton_steps, primals, tangents):
     # has no Newton loop (msvi.solvers.stepper.SAVED_ROOT)
     out = checkpoint_name(out[:5], SAVED_ROOT) + out[5:]
     omega = out[0]
-    data, d_data = primals[:6], tangents[:6]     # plan, Jw, m, kw, kv, dgv
-    plan, Jw, m = data[:3]
-    dt, ds = plan.grid.dt, plan.grid.ds
+    data, d_data = primals[1:8], tangents[1:8]   # dt, ds, Jw, m, kw, kv, dgv
+    dt, ds, Jw, m = data[:4]
 
-    def outputs(omega, plan, Jw, m, kw, kv, dgv):
-        dt, ds = plan.grid.dt, plan.grid.ds
+    def outputs(omega, dt, ds, Jw, m, kw, kv, dgv):
         w, u, p, mu, ew, _ = _rows(dt, ds, Jw, m, kw, kv, dgv, (1.0 / ds) * (dgv - kv), omega)
         return (ew, (w, u, mu[0], mu[1])), p
 

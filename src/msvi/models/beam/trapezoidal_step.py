@@ -113,7 +113,8 @@ class CayleyTrapezoidalBeamStep(BeamStep):
         R, x = split(state.g)
 
         # the rows' known part K_a + L_a, and the scales of its terms
-        _, _, (lw, lv), (tw, tv) = stress_momenta(R, x, p.stiffness, dt, ds, 0.5)
+        Cw, Cv = p.stiffness[:3, None], p.stiffness[3:, None]
+        _, _, (lw, lv), (tw, tv) = stress_momenta(R, x, Cw, Cv, dt, ds, 0.5)
         known = state.known.T
         known_scale = state.known_scale.T
         level_w = (_before(tw) - _after(lw)) / ds
@@ -128,7 +129,7 @@ class CayleyTrapezoidalBeamStep(BeamStep):
 
         fixed = ((nodes == 0) & (not plan.left_natural)) | ((nodes == A)
                                                             & (not plan.right_natural))
-        w, u, muw, muv, ok, rel, its = local_solve(plan, Jw, m, kw, kv, dgv, scale_k,
+        w, u, muw, muv, ok, rel, its = local_solve(plan, dt, ds, Jw, m, kw, kv, dgv, scale_k,
                                                     scale_kw, ~fixed, self.newton_steps)
 
         prescribed = not (plan.left_natural and plan.right_natural)
@@ -155,8 +156,7 @@ class CayleyTrapezoidalBeamStep(BeamStep):
         # the partials of the new strip's upper corners, carried to the next step
         amw, amv = coad(Rc, pc, muw, muv)
         dup = self._gravity(plan, R_next)
-        _, _, (lw1, lv1), (tw1, tv1) = stress_momenta(R_next, x_next, p.stiffness, dt, ds,
-                                                       0.5)
+        _, _, (lw1, lv1), (tw1, tv1) = stress_momenta(R_next, x_next, Cw, Cv, dt, ds, 0.5)
         up_w = c * (amw / dt) + (_before(tw1) - _after(lw1)) / ds
         up_v = c * (amv / dt + dup) + (_before(tv1) - _after(lv1)) / ds
         up_sw = c * (jnp.abs(amw) / dt) + (_before(jnp.abs(tw1)) + _after(jnp.abs(lw1))) / ds
