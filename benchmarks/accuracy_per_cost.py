@@ -7,7 +7,8 @@ trapezoidal rectangle cells, each with its closed-form local solve) against PyEl
     /tmp/pye-venv/bin/python benchmarks/accuracy_per_cost.py [--until 1.5] [--repeat 3]
         [--elements 10 20 40 80 160] [--fractions 1 0.5 0.25 0.125]
         [--references 320 640] [--msvi-reference-fraction 0.25] [--cells triangle
-        trapezoidal] [--bound-elements A] [--bound-steps 5000] [--core C]
+        trapezoidal] [--pyelastica-elements 160 320] [--bound-elements A [A ...]]
+        [--bound-steps 5000] [--core C]
 
 The problem is that of benchmarks/pyelastica_cantilever.py (0.8 m, radius 5 mm, E = 1 MPa,
 nu = 0.45, rho = 1100 kg/m^3, clamped at s = 0, released straight from rest under gravity),
@@ -28,7 +29,9 @@ What is done:
    PyElastica at 640 elements and ``dt_max(640)/2`` (``--reference-fraction``; at 1280
    elements and ``dt_max/2`` its energy left the 5% band of the stability test at 0.54 s). The
    error of a run is the largest distance of its tip from the reference's over the run (at
-   2001 common times, linear interpolation), divided by the reference's largest deflection.
+   2001 common times, each trajectory a cubic spline through its recorded levels: linear
+   interpolation between 1500 levels was itself off by 2.0e-4 of the deflection, 3.3e-7 for
+   the spline through 3000), divided by the reference's largest deflection.
    The distance between the two references is printed too (the difference of the two
    discrete models, not an error of either).
 3. The reference's own error: the errors of the code whose reference it is (PyElastica, and
@@ -39,15 +42,15 @@ What is done:
    converged solution is (by the triangle inequality, to the accuracy of the fit).
 4. For each tolerance, the cheapest run of each code within it is timed again, best of
    ``--repeat``, the codes alternated. msvi's time is the whole ``lie_time_stepping`` call
-   after compilation, keeping every ``k``-th level (``save_every``, about 1500 levels); a
+   after compilation, keeping every ``k``-th level (``save_every``, about 3000 levels); a
    PyElastica time is its stepping loop (building the system is outside it), without
    recording.
-5. (``--bound-elements A``) Where PyElastica's ladder reaches a tolerance nowhere, a measured
-   lower bound of its cost: its first-order fit gives the element count it needs, about
-   ``C / tol``; if ``A`` is below it, the run at ``A`` elements and ``dt_max(A)`` (a step
-   larger than it is stable at there: at 1280 elements it left the energy band at half of
-   it) costs its steps times the cost per step measured over ``--bound-steps`` steps, and any
-   run that reaches the tolerance costs more.
+5. (``--bound-elements A ...``) Where PyElastica's ladder reaches a tolerance nowhere, a
+   measured lower bound of its cost: its first-order fit gives the element count it needs,
+   about ``C / tol``; for the largest ``A`` given below it, the run at ``A`` elements and
+   ``dt_max(A)`` (a step larger than it is stable at there: at 1280 elements it left the
+   energy band at half of it) costs its steps times the cost per step measured over
+   ``--bound-steps`` steps, and any run that reaches the tolerance costs more.
 
 PyElastica is not a dependency of msvi: see benchmarks/pyelastica_cantilever.py for its
 virtualenv. Without it, the msvi half runs.
@@ -81,7 +84,7 @@ from msvi.models.beam import Beam  # noqa: E402
 
 TOLERANCES = (1e-2, 1e-3, 1e-4)
 DT_40 = {"triangle": 2.46e-4, "trapezoidal": 2.46e-4, "PyElastica": 2.55e-4}
-KEPT = 1500                        # levels kept by msvi's runs (about)
+KEPT = 3000                        # levels kept by msvi's runs (about)
 
 
 def dt_max(code: str, A: int) -> float:
@@ -107,11 +110,13 @@ class Msvi:
 
         return grid, run
 
-    def tip(self, A: int, n: int, until: float):
-        """``(times, tip, seconds of the second call, None)`` or ``(.., why)``."""
+    def tip(self, A: int, n: int, until: float, timed: bool = True):
+        """``(times, tip, seconds of the second call, None)`` or ``(.., why)``; with
+        ``timed=False`` (a reference) one call, its seconds including the compilation."""
         grid, run = self.prepared(A, n, until)
         try:
-            run()                                        # compiles
+            if timed:
+                run()                                    # compiles
             start = time.perf_counter()
             sol = run()
             wall = time.perf_counter() - start
@@ -225,7 +230,7 @@ def reference_error(name, runs, reference, order):
 def bound_of_cost(code, runs, reference, tol, mine, A, steps, until, repeat):
     """A measured lower bound of PyElastica's cost at a tolerance its ladder does not reach:
     its first-order fit says how many elements it needs (about ``C / tol``); a run at fewer
-    elements ``A``, at its CFL-scaled largest step (larger than any step it is stable at
+    elements (the largest of ``A`` below that count), at its CFL-scaled largest step (larger than any step it is stable at
     there), costs ``n`` steps of the cost per step measured here, and a finer or more
     accurate run costs more."""
     fit = fitted_constant(runs, reference, ORDER["PyElastica"])
@@ -234,11 +239,13 @@ def bound_of_cost(code, runs, reference, tol, mine, A, steps, until, repeat):
         return
     C = fit[0]
     needed = C / tol
-    n = math.ceil(until / dt_max("PyElastica", A))
-    if A >= needed:
+    below = [a for a in A if a < needed]
+    if not below:
         print(f"tolerance {tol:g}: the first-order fit (C = {C:.3f}) needs about {needed:.0f} "
-              f"elements, not more than --bound-elements {A}: no bound")
+              f"elements, not more than any of --bound-elements {A}: no bound")
         return
+    A = max(below)                      # the strongest bound of those given
+    n = math.ceil(until / dt_max("PyElastica", A))
     step = code.per_step(A, n, until, steps, repeat)
     print(f"tolerance {tol:g}: PyElastica's converged error C/A reaches {tol:g} at about "
           f"{needed:.0f} elements (C = {C:.3f}). A run at {A} elements and dt_max({A}) = "
@@ -262,13 +269,17 @@ def main() -> None:
                         help="msvi's reference step, as a fraction of dt_max")
     parser.add_argument("--cells", nargs="+", default=["triangle", "trapezoidal"],
                         choices=["triangle", "trapezoidal"], help="msvi's cells in the ladder")
-    parser.add_argument("--bound-elements", type=int, default=None,
+    parser.add_argument("--bound-elements", type=int, nargs="+", default=None,
                         help="for a tolerance that PyElastica's ladder does not reach: the "
-                             "element count of the run whose measured cost bounds its cost "
-                             "from below (it must be below the count that its first-order "
-                             "fit needs)")
+                             "element counts of the runs whose measured cost bounds its cost "
+                             "from below (the largest below the count that its first-order "
+                             "fit needs is taken)")
     parser.add_argument("--bound-steps", type=int, default=5000,
                         help="the steps timed for that bound (its cost per step)")
+    parser.add_argument("--pyelastica-elements", type=int, nargs="+", default=None,
+                        help="PyElastica's ladder, where it differs from --elements (its "
+                             "reference must be finer than its ladder, and at its stable "
+                             "steps a PyElastica reference costs more than msvi's)")
     parser.add_argument("--core", type=int, default=None, help="the core to pin to")
     args = parser.parse_args()
     ref_ms, ref_pe = args.references
@@ -290,7 +301,7 @@ def main() -> None:
 
     start = time.perf_counter()
     n_ref = math.ceil(until / (args.msvi_reference_fraction * dt_max("trapezoidal", ref_ms)))
-    t, tip, _, why = Msvi("trapezoidal").tip(ref_ms, n_ref, until)
+    t, tip, _, why = Msvi("trapezoidal").tip(ref_ms, n_ref, until, timed=False)
     if why:
         raise RuntimeError(f"msvi's reference: {why}")
     references = {"msvi": (t, tip)}
@@ -313,7 +324,10 @@ def main() -> None:
     runs = {}
     for code in codes:
         ref = references["PyElastica" if code.cell == "PyElastica" else "msvi"]
-        runs[code.cell] = ladder(code, args.elements, args.fractions, until, ref)
+        elements = args.elements
+        if code.cell == "PyElastica" and args.pyelastica_elements is not None:
+            elements = args.pyelastica_elements
+        runs[code.cell] = ladder(code, elements, args.fractions, until, ref)
 
     print()
     # msvi's reference is its trapezoidal cell: the error of that cell's fit, for both cells

@@ -69,6 +69,7 @@ import time
 import warnings
 
 import numpy as np
+from scipy.interpolate import CubicSpline  # (a dependency of JAX)
 
 from msvi import Grid, NewtonError
 from msvi.lie import lie_time_stepping
@@ -121,10 +122,13 @@ def deflection(tip: np.ndarray) -> np.ndarray:
 
 
 def compare(times_a, tip_a, times_b, tip_b, until=T, samples=2001):
-    """Largest distance between two tip trajectories at common sample times in [0, until]."""
+    """Largest distance between two tip trajectories at common sample times in [0, until],
+    each interpolated by a cubic spline through its recorded times. (Linear interpolation
+    between the about 1500 levels an msvi run keeps, 1 ms apart, is itself off by 2.0e-4 of
+    the rubber cantilever's deflection: a floor under every error it measures.)"""
     t = np.linspace(0.0, until, samples)
-    a = np.stack([np.interp(t, times_a, tip_a[:, k]) for k in range(3)], axis=-1)
-    b = np.stack([np.interp(t, times_b, tip_b[:, k]) for k in range(3)], axis=-1)
+    a = CubicSpline(times_a, tip_a, axis=0)(t)
+    b = CubicSpline(times_b, tip_b, axis=0)(t)
     return float(np.linalg.norm(a - b, axis=-1).max())
 
 
