@@ -18,10 +18,11 @@ from the reference by about 3%).
 
 What is done:
 
-1. Each code runs a ladder of grids: ``A`` from ``--elements``, and at each ``A`` the steps
-   ``f dt_max(A)`` for ``f`` from ``--fractions`` (``1, 1/2, 1/4, 1/8``), with ``dt_max(A) = dt_40 (40/A)`` the largest
-   stable step measured at 40 elements scaled by the CFL condition (both codes are explicit
-   in the stiffness): ``dt_40 = 2.46e-4`` for msvi's triangle, ``2.55e-4`` for PyElastica;
+1. Each code runs a ladder of grids: ``A`` from ``--elements`` (PyElastica's from
+   ``--pyelastica-elements`` where given), and at each ``A`` the steps ``f dt_max(A)`` for
+   ``f`` from ``--fractions`` (``1, 1/2, 1/4, 1/8``), with ``dt_max(A) = dt_40 (40/A)`` the
+   largest stable step measured at 40 elements scaled by the CFL condition (both codes are
+   explicit in the stiffness): ``dt_40 = 2.46e-4`` for msvi's triangle, ``2.55e-4`` for PyElastica;
    the trapezoidal cell's bound is the triangle's (docs/rectangle_lie.md). A run that fails
    (a Newton failure, a non-finite or runaway state) is reported and skipped.
 2. Each code's reference (``--references``, msvi's and PyElastica's element counts): msvi's
@@ -230,9 +231,9 @@ def reference_error(name, runs, reference, order):
 def bound_of_cost(code, runs, reference, tol, mine, A, steps, until, repeat):
     """A measured lower bound of PyElastica's cost at a tolerance its ladder does not reach:
     its first-order fit says how many elements it needs (about ``C / tol``); a run at fewer
-    elements (the largest of ``A`` below that count), at its CFL-scaled largest step (larger than any step it is stable at
-    there), costs ``n`` steps of the cost per step measured here, and a finer or more
-    accurate run costs more."""
+    elements (the largest of the counts ``A`` below that), at its CFL-scaled largest step
+    (larger than any step it is stable at there), costs ``n`` steps of the cost per step
+    measured here, and a finer or more accurate run costs more."""
     fit = fitted_constant(runs, reference, ORDER["PyElastica"])
     if fit is None:
         print(f"tolerance {tol:g}: PyElastica's ladder has one element count: no fit")

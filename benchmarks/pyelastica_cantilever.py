@@ -124,8 +124,9 @@ def deflection(tip: np.ndarray) -> np.ndarray:
 def compare(times_a, tip_a, times_b, tip_b, until=T, samples=2001):
     """Largest distance between two tip trajectories at common sample times in [0, until],
     each interpolated by a cubic spline through its recorded times. (Linear interpolation
-    between the about 1500 levels an msvi run keeps, 1 ms apart, is itself off by 2.0e-4 of
-    the rubber cantilever's deflection: a floor under every error it measures.)"""
+    between the 1500 levels, 1 ms apart, that the msvi runs of accuracy_per_cost.py kept was
+    itself off by 2.0e-4 of the rubber cantilever's deflection: a floor under every error it
+    measured.)"""
     t = np.linspace(0.0, until, samples)
     a = CubicSpline(times_a, tip_a, axis=0)(t)
     b = CubicSpline(times_b, tip_b, axis=0)(t)
