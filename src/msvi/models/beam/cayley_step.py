@@ -98,12 +98,11 @@ class NodeConstants(NamedTuple):
 
     Computed once per compiled march (:meth:`CayleyBeamStep.shared`, the plan's ``shared``),
     so that every product of a constant with a node array is one of two node arrays. The
-    values are those of the numbers; what changes is reverse mode: the cotangent of a
+    values are those of the numbers; what changes is reverse mode. The cotangent of a
     constant broadcast inside the step is summed over the nodes at every step, once per use
     (about 20 sums a step: 11% of a gradient, 2% with this layout; docs/design.md, "Measured
-    cost"); the cotangent
-    of a node array is carried node by node through the backward march and summed once, by
-    the transpose of the broadcast before the loop."""
+    cost"). The cotangent of a node array is carried node by node through the backward
+    march and summed once, by the transpose of the broadcast before the loop."""
 
     dt: jax.Array
     ds: jax.Array
@@ -135,9 +134,9 @@ class CayleyBeamStep(BeamStep):
 
     def shared(self, plan) -> NodeConstants:
         """The constants of the step at its ``A`` nodes (:class:`NodeConstants`), from the
-        plan's grid and the density's ``params``: what the steps of a compiled march share
-        (the plan's ``shared``: :meth:`msvi.lie.triangle_step.ClosedFormTriangleStepper.
-        prepared`)."""
+        plan's grid and the density's ``params``: what the steps of a compiled march share,
+        stored as the plan's ``shared`` by
+        :meth:`~msvi.lie.triangle_step.ClosedFormTriangleStepper.prepared`."""
         A, p = plan.grid.A, plan.lagrangian.params
 
         def nodes(x):
