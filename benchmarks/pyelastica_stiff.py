@@ -4,8 +4,8 @@ reach a tip error of 1% and of 0.1% of the largest tip deflection, each against 
 converged reference, and the difference of the two codes' converged answers.
 
     python benchmarks/pyelastica_stiff.py [--problems steel small-rod suture]
-        [--cells time-midpoint triangle] [--elements 40] [--repeat 2]
-        [--pyelastica-budget 600] [--pyelastica-bound-only] [--no-pin] [--core C]
+        [--cells time-midpoint triangle] [--midpoint-cells closed-form|generic] [--elements 40]
+        [--repeat 2] [--pyelastica-budget 600] [--pyelastica-bound-only] [--no-pin] [--core C]
 
 PyElastica is not a dependency of msvi: run it from an environment that has both (see
 ``benchmarks/pyelastica_cantilever.py``); without ``elastica`` importable the msvi half runs.
@@ -28,12 +28,16 @@ PyElastica's shear factor ``k = 27/28``.
 What is done, for each problem:
 
 1. msvi, on each of ``--cells`` (the time-midpoint cells with the globalized banded level
-   solve, and the triangle with the closed-form local solve, explicit in the stiffness: its
-   steps above ``Δs/c`` (``c = sqrt(E/ρ)``) or ``2/sqrt(kGA/(ρI))`` are not tried): the steps ``Δt = T/n`` for
-   ``n = 250, 500, 1000, ...`` and a reference at twice the finest, on the same cell; the error of each is the
-   largest distance of its tip trajectory from the reference's (linear interpolation at 2001
-   times in ``[0, T]``) over the largest tip deflection; the cost of the largest step reaching
-   each tolerance is its wall time after a first, compiling run (best of ``--repeat``).
+   solve, their cells in closed form unless ``--midpoint-cells generic``, and the triangle
+   with the closed-form local solve, explicit in the stiffness: its steps above ``Δs/c``
+   (``c = sqrt(E/ρ)``) or ``2/sqrt(kGA/(ρI))`` are not tried): the steps ``Δt = T/n`` for
+   ``n = 250, 500, 1000, ...`` and a reference at twice the finest, on the same cell; the
+   error of each is the largest distance of its tip trajectory from the reference's (cubic
+   splines at 2001 times in ``[0, T]``) over the largest tip deflection; the largest step
+   reaching each tolerance is found by bisection on ``n`` to 2% between the ladder's steps
+   (as PyElastica's largest stable step); the cost of a tolerance is the wall time of the
+   cheapest run that reaches it, after a first, compiling run (best of ``--repeat``): a
+   larger step is not always cheaper, its level solves taking more iterations.
 2. PyElastica (``CosseratRod`` + ``PositionVerlet``): its largest stable step by bisection on
    ``n`` (stable: finite, the tip within 1.5 L of the clamp, the energy within 5% of
    ``m g L``), its error there against its own run at a quarter of that step (an explicit
@@ -68,6 +72,7 @@ import time
 import warnings
 
 import numpy as np
+from scipy.interpolate import CubicSpline  # (a dependency of JAX)
 
 from msvi import Grid, NewtonError
 from msvi.lie import lie_time_stepping
@@ -132,9 +137,13 @@ RODS = {
 
 
 def compare(ta, a, tb, b, T, samples=2001):
+    """The largest distance of two tip trajectories at ``samples`` times in ``[0, T]``, each
+    interpolated by a cubic spline through its recorded times (linear interpolation between
+    PyElastica's records, 1 ms apart, is off by 2.5% of the amplitude of the second bending
+    mode of the steel beam, 446 rad/s; the spline by 1e-4)."""
     t = np.linspace(0.0, T, samples)
-    pa = np.stack([np.interp(t, ta, a[:, k]) for k in range(3)], axis=-1)
-    pb = np.stack([np.interp(t, tb, b[:, k]) for k in range(3)], axis=-1)
+    pa = CubicSpline(ta, a, axis=0)(t)
+    pb = CubicSpline(tb, b, axis=0)(t)
     return float(np.linalg.norm(pa - pb, axis=-1).max())
 
 
@@ -158,11 +167,16 @@ def mean_and_period(t, tip):
 CELLS = ("time-midpoint", "triangle")
 
 
+#: the time-midpoint march's cells: the beam's closed form (msvi.models.beam.midpoint_cells)
+#: or the generic ones (automatic differentiation of the density); set from --midpoint-cells
+MIDPOINT_CELLS = {"closed_form": True}
+
+
 def msvi_march(rod: Rod, A: int, n: int, cell: str = "time-midpoint"):
     """The first two levels (the consistent start of benchmarks/pyelastica_cantilever.py) and
-    the march from them on ``cell`` (``"time-midpoint"``: implicit in the stiffness;
-    ``"triangle"``: the paper's cell with the closed-form local solve, explicit in the
-    stiffness), a function returning ``(times, tip)``."""
+    the march from them on ``cell`` (``"time-midpoint"``: implicit in the stiffness, with the
+    cells of :data:`MIDPOINT_CELLS`; ``"triangle"``: the paper's cell with the closed-form
+    local solve, explicit in the stiffness), a function returning ``(times, tip)``."""
     beam = Beam(rod.material, rod.section, gravity=(0.0, 0.0, -GRAVITY), quadrature=cell)
     grid = Grid(N=n, A=A, dt=rod.T / n, ds=rod.L / A)
     g0 = np.einsum("ij,ajk->aik", HORIZONTAL, straight(grid))
@@ -173,7 +187,8 @@ def msvi_march(rod: Rod, A: int, n: int, cell: str = "time-midpoint"):
 
     def run():
         sol = lie_time_stepping(beam.lagrangian, grid, g0, g1, left=g0[0], right="natural",
-                                closed_form=cell == "triangle")
+                                closed_form=cell == "triangle"
+                                or MIDPOINT_CELLS["closed_form"])
         return grid.times, np.asarray(sol.phi[:, -1, :3, 3])
 
     return run
@@ -230,7 +245,34 @@ def msvi_study(rod: Rod, A: int, repeat: int, cell: str = "time-midpoint",
     cost = {}
     for tol in TOLERANCES:
         ok = [n for n in runs if errors[n] <= tol]
-        cost[tol] = (min(ok), runs[min(ok)][2], cell) if ok else None
+        if not ok:
+            cost[tol] = None
+            continue
+        # the largest step reaching the tolerance, by bisection on n to 2% (as PyElastica's
+        # largest stable step) between the ladder's last step that misses it and its first
+        # that reaches it
+        hi = min(ok)
+        lo = max((n for n in steps if n < hi), default=None)
+        while lo is not None and hi - lo > 0.02 * hi:
+            mid = (lo + hi) // 2
+            if mid not in runs:
+                try:
+                    (t, tip), wall = timed(msvi_march(rod, A, mid, cell), repeat)
+                except NewtonError as err:
+                    print(f"    dt = {rod.T / mid:.3e} ({mid} steps): {str(err)[:90]}",
+                          flush=True)
+                    lo = mid
+                    continue
+                runs[mid] = (t, tip, wall)
+                errors[mid] = (compare(t, tip, t_ref, tip_ref, rod.T) / amp
+                               if np.all(np.isfinite(tip)) else math.inf)
+                print(f"    dt = {rod.T / mid:.3e} ({mid} steps): {wall:.3f} s, error "
+                      f"{errors[mid]:.3e}", flush=True)
+            lo, hi = (lo, mid) if errors[mid] <= tol else (mid, hi)
+        # the cheapest run that reaches it: a larger step is not always cheaper (its level
+        # solves take more iterations, and more new Jacobians)
+        n = min((n for n in runs if errors[n] <= tol), key=lambda n: runs[n][2])
+        cost[tol] = (n, runs[n][2], cell)
     return (t_ref, tip_ref), cost
 
 
@@ -366,6 +408,10 @@ def main() -> None:
     parser.add_argument("--elements", type=int, default=40)
     parser.add_argument("--cells", nargs="+", default=list(CELLS), choices=list(CELLS),
                         help="msvi's cells (the table takes the fastest to each tolerance)")
+    parser.add_argument("--midpoint-cells", choices=("closed-form", "generic"),
+                        default="closed-form",
+                        help="the time-midpoint cells of the banded level solve: the beam's "
+                             "closed form or automatic differentiation of the density")
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--pyelastica-budget", type=float, default=600.0)
     parser.add_argument("--pyelastica-bound-only", action="store_true",
@@ -374,6 +420,7 @@ def main() -> None:
     parser.add_argument("--no-pin", action="store_true")
     parser.add_argument("--core", type=int, default=None)
     args = parser.parse_args()
+    MIDPOINT_CELLS["closed_form"] = args.midpoint_cells == "closed-form"
     if not args.no_pin and hasattr(os, "sched_setaffinity"):
         core = args.core if args.core is not None else sorted(os.sched_getaffinity(0))[-1]
         os.sched_setaffinity(0, {core})

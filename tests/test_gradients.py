@@ -179,8 +179,11 @@ def test_gradient_of_a_beam_space_march():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("quadrature", ["trapezoidal", "midpoint"])
-def test_gradient_of_a_beam_rectangle_time_march(quadrature):
+@pytest.mark.parametrize("quadrature, closed_form", [("trapezoidal", True), ("midpoint", False),
+                                                     ("time-midpoint", True)])
+def test_gradient_of_a_beam_rectangle_time_march(quadrature, closed_form):
+    """The rectangle cells: the trapezoidal closed-form step, the midpoint banded solve and
+    the time-midpoint banded solve with the beam's closed-form cells."""
     section, grid0, g0 = beam_setup()
     density = Beam(RUBBER, section, gravity=GRAVITY,
                    quadrature=quadrature).lagrangian
@@ -188,7 +191,7 @@ def test_gradient_of_a_beam_rectangle_time_march(quadrature):
     def f(t):
         grid = Grid(N=grid0.N, A=grid0.A, dt=t["step"], ds=grid0.ds)
         return clamped_objective(beam_lagrangian(density, section, t), grid, g0, t,
-                                 quadrature == "trapezoidal")
+                                 closed_form)
 
     rng = np.random.default_rng(5)
     theta = {"initial": jnp.asarray(0.1 * rng.standard_normal((grid0.A + 1, 6))),

@@ -114,7 +114,9 @@ class BeamMarchTable(MarchTable):
     ``local_solve``: ``"closed-form"`` for the beam's closed-form local solve of time
     stepping with the Cayley map on triangles
     (:class:`msvi.models.beam.cayley_step.CayleyBeamStep`) or trapezoidal rectangles
-    (:class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`), the same
+    (:class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`), or its
+    closed-form cells of the banded level solve on time-midpoint rectangles
+    (:class:`msvi.models.beam.midpoint_cells.CayleyTimeMidpointBeamCells`), the same
     equations, several times faster; ``"generic"`` for the Newton solve with automatic
     differentiation. ``max_halvings``: how often a failed step of the time march on
     rectangle cells is halved before the run is reported as failed (default: 3 on the

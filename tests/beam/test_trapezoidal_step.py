@@ -18,6 +18,7 @@ from msvi.lie.rectangle import (
 )
 from msvi.models.beam import Beam, CrossSection, Material, advance, straight
 from msvi.models.beam.scenarios import SPECS, build
+from msvi.models.beam.midpoint_cells import CayleyTimeMidpointBeamCells
 from msvi.models.beam.trapezoidal_step import CayleyTrapezoidalBeamStep
 from msvi.structure.evolution import time_momenta
 
@@ -86,11 +87,19 @@ def test_both_ends_prescribed():
     assert np.abs(fast.phi[-1, grid.A // 2, :3, 3] - g0[grid.A // 2, :3, 3]).max() > 1e-5
 
 
-def test_only_the_trapezoidal_rule_takes_a_closed_form_step():
+def test_a_closed_form_step_must_be_of_its_kind_of_level():
+    """A closed-form step (a node-by-node level) is refused for banded cells, closed-form
+    banded cells for the trapezoidal rule, each naming what it got."""
     step = CayleyTrapezoidalBeamStep()
     midpoint = Beam(Material.rubber(), CrossSection.square(0.01, Material.rubber()),
                     quadrature="midpoint")
     lag = midpoint.lagrangian
-    with pytest.raises(ValueError, match="quadrature 'midpoint'"):
+    with pytest.raises(ValueError, match="closed_form_step of 'midpoint' cells is the cells "
+                                         "of the banded level solve"):
         LieRectangleLagrangian(lag.lagrangian, lag.retraction, "midpoint",
                                closed_form_step=step, params=lag.params)
+    with pytest.raises(ValueError, match="closed_form_step of trapezoidal cells is a step of "
+                                         "the march.*CayleyTimeMidpointBeamCells"):
+        LieRectangleLagrangian(lag.lagrangian, lag.retraction, "trapezoidal",
+                               closed_form_step=CayleyTimeMidpointBeamCells(),
+                               params=lag.params)

@@ -17,8 +17,9 @@ from msvi.structure.evolution import time_momenta
 DT, STEPS = 1e-3, 200
 
 
-def steel(name, quadrature, damping=None):
+def steel(name, quadrature, damping=None, local_solve="generic"):
     spec = copy.deepcopy(SPECS[name])
+    spec["march"] = {"local_solve": local_solve}
     if damping is not None:
         spec["damping"] = damping
     if name == "free-beam":           # released at rest from a uniform curvature of 0.3/m
@@ -31,9 +32,20 @@ def steel(name, quadrature, damping=None):
     return scenario, scenario.run()
 
 
-@pytest.fixture(scope="module", params=["time-midpoint", "midpoint"])
+@pytest.fixture(scope="module", params=["time-midpoint", "midpoint",
+                                        "time-midpoint closed-form"])
 def free(request):
-    return steel("free-beam", request.param)
+    """The free steel beam on the cells ``request.param`` (with the generic cells of the
+    banded solve, or the beam's closed-form ones: msvi.models.beam.midpoint_cells)."""
+    quadrature, _, solve = request.param.partition(" ")
+    return steel("free-beam", quadrature, local_solve=solve or "generic")
+
+
+@pytest.fixture(scope="module")
+def cantilevers():
+    """The steel cantilever under gravity on time-midpoint cells, generic and closed form."""
+    return {solve: steel("cantilever", "time-midpoint", local_solve=solve)
+            for solve in ("generic", "closed-form")}
 
 
 def energy_errors(scenario, sol):
@@ -67,7 +79,7 @@ def test_free_beam_converges_at_every_step_and_keeps_its_momentum_map(free):
     assert np.abs(tip - tip[0]).max() >= 0.01          # a genuine motion (cm)
 
 
-@pytest.mark.parametrize("free", ["time-midpoint"], indirect=True)
+@pytest.mark.parametrize("free", ["time-midpoint", "time-midpoint closed-form"], indirect=True)
 def test_time_midpoint_energy_is_bounded(free):
     """The time-midpoint cell: the energy error in the last tenth at most twice that of the
     first tenth. (The box scheme's energy ignores its checkerboard mode: measured 2.04 times
@@ -78,11 +90,12 @@ def test_time_midpoint_energy_is_bounded(free):
     assert last <= 2 * first and first <= 2e-2 * scale, (first, last, scale)
 
 
-def test_steel_cantilever_under_gravity():
+@pytest.mark.parametrize("solve", ["generic", "closed-form"])
+def test_steel_cantilever_under_gravity(cantilevers, solve):
     """The clamped steel beam falling under gravity from rest: 200 steps converged, the
     energy (kinetic + strain + gravity) error bounded, the tip near twice its static
     deflection qL^4/(8EI) at its lowest."""
-    scenario, sol = steel("cantilever", "time-midpoint")
+    scenario, sol = cantilevers[solve]
     assert float(sol.residual.max()) <= 1.0
     first, last, scale = energy_errors(scenario, sol)
     assert last <= 2 * first and first <= 1e-6 * scale, (first, last, scale)
@@ -90,6 +103,19 @@ def test_steel_cantilever_under_gravity():
     static = m.rho * s.A * 9.81 * 0.8 ** 4 / (8 * m.E * s.I1)
     drop = -(sol.phi[:, -1, 2, 3] - sol.phi[0, -1, 2, 3]).min()
     assert 1.5 * static <= drop <= 2.2 * static, (drop, static)
+
+
+def test_closed_form_cells_march_the_generic_levels(cantilevers):
+    """The closed-form time-midpoint cells (msvi.models.beam.midpoint_cells) solve the same
+    rows as the generic ones: the cantilever's 200 levels agree to 1e-10 of the tip's drop
+    (positions) and 1e-10 (rotations), each step in the same number of chord iterations to
+    one."""
+    (_, g), (_, c) = cantilevers["generic"], cantilevers["closed-form"]
+    drop = np.abs(g.phi[:, -1, :3, 3] - g.phi[0, -1, :3, 3]).max()
+    assert drop >= 1e-3
+    assert np.abs(c.phi[..., :3, 3] - g.phi[..., :3, 3]).max() <= 1e-10 * drop
+    assert np.abs(c.phi[..., :3, :3] - g.phi[..., :3, :3]).max() <= 1e-10
+    assert np.abs(c.iterations - g.iterations).max() <= 1
 
 
 @pytest.mark.parametrize("free", ["time-midpoint"], indirect=True)

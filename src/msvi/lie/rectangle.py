@@ -118,14 +118,17 @@ class LieRectangleLagrangian(OnGroup):
         name: a label.
         params: the model's parameters (any pytree of arrays) or ``None``; with parameters
             ``l`` takes them last, ``lagrangian(g, xi, eta, params)``.
-        closed_form_step: optionally, the time step of the trapezoidal rectangle march for
-            this density with its local solve written out (e.g.
+        closed_form_step: optionally, what the time march of this density uses with
+            ``closed_form=True`` (:func:`~msvi.lie.rectangle_marching.rectangle_time_stepping`)
+            in place of automatic differentiation. On trapezoidal cells, the time step with
+            its local solve written out (e.g.
             :class:`msvi.models.beam.trapezoidal_step.CayleyTrapezoidalBeamStep`): a value
             with the public contract of a closed-form rectangle step
-            (:class:`~msvi.lie.rectangle_step.ClosedFormRectangleStepper`), used by
-            :func:`~msvi.lie.rectangle_marching.rectangle_time_stepping` with
-            ``closed_form=True``. It must solve the same rows as the generic step; only the
-            trapezoidal quadrature takes one.
+            (:class:`~msvi.lie.rectangle_step.ClosedFormRectangleStepper`). On the cells of a
+            banded level (midpoint, time-midpoint), the cells written out for the generic
+            banded solve (e.g.
+            :class:`msvi.models.beam.midpoint_cells.CayleyTimeMidpointBeamCells`, whose
+            docstring states that contract). Either must give the rows of the generic one.
 
     ``split`` (detected): whether ``∂²l/∂ξ∂η = 0``.
 
@@ -151,9 +154,16 @@ class LieRectangleLagrangian(OnGroup):
         if self.quadrature not in QUADRATURES:
             raise ValueError(f"unknown rectangle quadrature {self.quadrature!r}; use one of "
                              f"{QUADRATURES}")
-        if self.closed_form_step is not None and self.quadrature != "trapezoidal":
-            raise ValueError(f"a closed_form_step is a step of the trapezoidal march; got one "
-                             f"for the quadrature {self.quadrature!r}")
+        closed = self.closed_form_step
+        if closed is not None and self.quadrature == "trapezoidal" and not callable(closed):
+            raise ValueError(f"the closed_form_step of trapezoidal cells is a step of the "
+                             f"march (a callable); got {closed!r}")
+        if closed is not None and self.quadrature != "trapezoidal" \
+                and not callable(getattr(closed, "cells", None)):
+            raise ValueError(f"the closed_form_step of {self.quadrature!r} cells is the cells of "
+                             f"the banded level solve (a value with a `cells` method, e.g. "
+                             f"msvi.models.beam.midpoint_cells.CayleyTimeMidpointBeamCells); "
+                             f"got {closed!r}")
         n, d = self.matrix_size, self.dim
         args = (jax.ShapeDtypeStruct((n, n), jnp.float64), jax.ShapeDtypeStruct((d,), jnp.float64),
                 jax.ShapeDtypeStruct((d,), jnp.float64))

@@ -117,8 +117,7 @@ class RectanglePlan:
         """The forces are part of the banded level solve, at the rates centred on the level
         (:mod:`msvi.lie.forcing`, "Rates of the implicit marches"): a forcing that
         :attr:`~msvi.lie.forcing.Forcing.takes_rates`, on a banded level."""
-        return (self.forcing is not None and self.forcing.takes_rates
-                and not self.local and not self.closed_form)
+        return self.forcing is not None and self.forcing.takes_rates and not self.local
 
 
 register(RectanglePlan, data=("lagrangian", "grid", "forcing"),
@@ -228,7 +227,9 @@ def _local_equation(plan: RectanglePlan, g, eta_low, state: RectangleState, fixe
 
 def _banded_cells(plan: RectanglePlan, g):
     """The cells of strip ``j`` as functions of the velocities ``ξ_0, ξ_1`` of their two time
-    edges, for the banded level solve: ``(lean, full, constants)``.
+    edges, for the banded level solve: ``(lean, full, lean_at, strain, constants)``; with
+    ``plan.closed_form``, the density's (its ``closed_form_step``, the contract of
+    :class:`~msvi.models.beam.midpoint_cells.CayleyTimeMidpointBeamCells`).
 
     The strain of the new level is computed from relative elements only,
     ``η_1 = τ^{-1}(τ(Δtξ_0)^{-1} (g_00^{-1} g_01) τ(Δtξ_1))/Δs`` (equal to
@@ -249,6 +250,17 @@ def _banded_cells(plan: RectanglePlan, g):
     lag, grid = plan.lagrangian, plan.grid
     group, tau = lag.group, lag.retraction
     dt, ds = grid.dt, grid.ds
+    if plan.closed_form:
+        # the density's cells written out (the contract of closed-form banded cells:
+        # msvi.models.beam.midpoint_cells.CayleyTimeMidpointBeamCells)
+        closed = lag.closed_form_step
+        constants = closed.constants(plan, g)
+        lean_at, full, strain = closed.cells(plan, g, constants)
+
+        def lean(x0, x1, *c):
+            return lean_at(x0, x1, jnp.zeros(lag.dim), *c)
+
+        return lean, full, lean_at, strain, constants
     rel0 = group.compose(group.inverse(g[:-1]), g[1:])
     eta0 = tau.tau_inv(rel0) / ds
     dti0 = tau.dtau_inv(ds * eta0)
@@ -279,13 +291,13 @@ def _banded_cells(plan: RectanglePlan, g):
         return ((d_g[0] - m0 - l0, d_g[2] - m1 + al0),
                 (a(d_g[0]) + a(m0) + a(l0), a(d_g[2]) + a(m1) + a(al0)))
 
-    def lean(x0, x1, *c):
-        return lean_at(x0, x1, jnp.zeros(lag.dim), *c)
-
     def full(x0, x1, g00, g01, r0, e0, dti, coad):
         gs, e1 = corners(x0, x1, g00, g01, r0)
         T, S, _, _ = lag.cell_terms(gs, (x0, x1), (e0, e1), dt, ds)
         return T, S
+
+    def lean(x0, x1, *c):
+        return lean_at(x0, x1, jnp.zeros(lag.dim), *c)
 
     return lean, full, lean_at, strain, constants
 
@@ -506,12 +518,18 @@ def generic_step(plan: RectanglePlan, state: RectangleState, j, left_vals, right
     eta_low = level_strains(lag, g, grid.ds)
     fixed = jnp.array([not plan.left_natural] + [False] * (A - 1) + [not plan.right_natural])
     target_g = g.at[0].set(left_vals[j + 1]).at[A].set(right_vals[j + 1])
-    target_xi = relative_rates(lag, g, target_g, dt)
+    # the velocities of the prescribed ends (those of the other nodes are not read)
+    ends = np.array([0, A])
+    target_xi = jnp.zeros((A + 1, lag.dim)).at[ends].set(
+        relative_rates(lag, g[ends], target_g[ends], dt))
     fixed_col, fixed_mat = fixed[:, None], fixed[:, None, None]
+    banded_closed_form = plan.closed_form and not plan.local
 
     def level(xi):
         xi = jnp.where(fixed_col, target_xi, xi)
-        return xi, jnp.where(fixed_mat, target_g, _advance(lag, g, xi, dt))
+        high = (lag.closed_form_step.advance(plan, g, xi) if banded_closed_form
+                else _advance(lag, g, xi, dt))
+        return xi, jnp.where(fixed_mat, target_g, high)
 
     guess = jnp.where(fixed_col, target_xi, state.xi_prev)
     if not plan.local:
@@ -674,6 +692,6 @@ def refined_part(stepper: RectangleStepper, plan: RectanglePlan, state: Rectangl
 def stepper_for(plan: RectanglePlan, direction: str = "time") -> RectangleStepper:
     """The stepper of a plan: the density's closed-form step or the generic one, marching in
     ``direction`` (what its checkpoints record)."""
-    if plan.closed_form:
+    if plan.closed_form and plan.local:
         return ClosedFormRectangleStepper(direction)
     return RectangleStepper(direction)

@@ -33,6 +33,7 @@ from ...lie.lagrangian import LieLagrangian
 from ...lie.rectangle import LieRectangleLagrangian
 from ...solvers._validate import check_instance, real_vector
 from .cayley_step import CayleyBeamStep
+from .midpoint_cells import CayleyTimeMidpointBeamCells
 from .params import BeamParams, section_params
 from .section import CrossSection, Material
 from .trapezoidal_step import CayleyTrapezoidalBeamStep
@@ -140,11 +141,12 @@ class Beam:
         invariant = not any(self.gravity)
         cayley = isinstance(self.retraction, Cayley)
         if self.quadrature != "triangle":
-            trapezoidal = self.quadrature == "trapezoidal"
+            closed = {"trapezoidal": CayleyTrapezoidalBeamStep,
+                      "time-midpoint": CayleyTimeMidpointBeamCells}.get(self.quadrature)
             return LieRectangleLagrangian(
                 beam_lagrangian, self.retraction, self.quadrature, invariant=invariant,
                 name=f"{self.name} {self.quadrature}",
-                closed_form_step=CayleyTrapezoidalBeamStep() if cayley and trapezoidal else None,
+                closed_form_step=closed() if cayley and closed is not None else None,
                 params=self.params)
         return LieLagrangian(beam_density, self.retraction, invariant=invariant,
                              name=self.name, closed_form_step=CayleyBeamStep() if cayley else None,

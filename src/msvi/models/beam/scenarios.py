@@ -389,11 +389,12 @@ def build(spec: dict) -> BeamScenario:
         raise ValueError(f"march.local_solve must be 'generic' or 'closed-form', got "
                          f"{local_solve!r}")
     if local_solve == "closed-form":
-        if (direction != "time" or quadrature not in ("triangle", "trapezoidal")
+        if (direction != "time" or quadrature not in ("triangle", "trapezoidal", "time-midpoint")
                 or getattr(beam.lagrangian, "closed_form_step", None) is None):
             raise ValueError("march.local_solve = 'closed-form' is the time step of the "
-                             "triangle or trapezoidal cells with the Cayley map; got direction "
-                             f"{direction!r}, quadrature {quadrature!r}, retraction {name!r}")
+                             "triangle, trapezoidal or time-midpoint cells with the Cayley map; "
+                             f"got direction {direction!r}, quadrature {quadrature!r}, "
+                             f"retraction {name!r}")
         march["closed_form"] = True
     max_halvings = march.pop("max_halvings", None)
     if max_halvings is not None:
