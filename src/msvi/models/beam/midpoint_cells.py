@@ -20,12 +20,12 @@ and the momenta of the edges ``μ_q = (dcay^{-1}_{Δt ξ_q})^T D_{ξ_q} l̄_d``,
 
 the new strain from relative elements, ``η_1 = cay^{-1}(cay(Δt ξ_0)^{-1} (g_00^{-1} g_01)
 cay(Δt ξ_1))/Δs``, and ``g_1q = g_0q cay(Δt ξ_q)``. These are the rows that the generic cells
-(:func:`msvi.lie.rectangle_step.generic_cells`) compute by automatic differentiation of the
-density and by the group's matrices; written out with the node-wise algebra of
-:mod:`msvi.models.beam.closed_form` (on one cell: vectors ``(3,)``, matrices ``(3, 3)``), they
-agree with them to rounding (``tests/lie_rectangle/test_midpoint_cells.py``) at a fraction
-of the work: the rows are evaluated several times a step by the chord iteration, and their
-Jacobian blocks are forward-mode products of the same functions.
+of the banded level solve (:mod:`msvi.lie.rectangle_step`) compute by automatic
+differentiation of the density and by the group's matrices; written out with the node-wise
+algebra of :mod:`msvi.models.beam.closed_form` (on one cell: vectors ``(3,)``, matrices
+``(3, 3)``), they agree with them to rounding (``tests/lie_rectangle/test_midpoint_cells.py``)
+at a fraction of the work: the rows are evaluated several times a step by the chord
+iteration, and their Jacobian blocks are forward-mode products of the same functions.
 
 The known level's constants (``g_a^{-1} g_{a+1}`` of its edges and ``η_0``) are computed once
 per step, and the new level ``g^{j+1} = g^j cay(Δt ξ)`` once per step from the velocities
@@ -112,6 +112,7 @@ class CayleyTimeMidpointBeamCells:
         return join(orthonormalize(store(matmul(R, Rc))), x + matvec(R, pc))
 
     def cells(self, plan, g, constants):
+        """``(lean_at, full, strain)`` of one cell of strip ``j`` (the class docstring)."""
         lag, grid = plan.lagrangian, plan.grid
         dt, ds, p = grid.dt, grid.ds, lag.params
         invariant = lag.invariant
